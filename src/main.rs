@@ -1,0 +1,42 @@
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// grainlaw: from grains to constitutive laws.
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Two-sphere collision: measured contact duration, restitution, maximum overlap and
+    /// tangential restitution beside their closed forms.
+    Collide(grainlaw::collide::CollideArgs),
+    /// Speed benchmark of the dense, frictional, polydisperse periodic shear scene,
+    /// optionally against LAMMPS in the same session.
+    Bench(grainlaw::bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Collide(args) => grainlaw::collide::run(&args).map_err(|e| e.to_string()).and_then(|r| {
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?);
+            } else {
+                print!("{}", grainlaw::collide::table(&r));
+            }
+            Ok(())
+        }),
+        Command::Bench(args) => grainlaw::bench::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
