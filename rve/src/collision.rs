@@ -136,11 +136,15 @@ pub fn collide<L: ContactLaw>(
     sys.run(2)?;
     let p = &sys.particles;
     let v_rel_after = p.v[0] - p.v[1];
-    let restitution = v_rel_after.dot(&n) / spec.normal_speed;
+    // Against the line of centres at parting: a tangential impact turns it slightly.
+    let n_end = (p.x[0] - p.x[1]).normalize();
+    let t_dir = (t - n_end * t.dot(&n_end)).normalize();
+    let restitution = v_rel_after.dot(&n_end) / spec.normal_speed;
     let tangential_restitution = (spec.tangential_speed > 0.0).then(|| {
         // Contact-point velocity: v_t + n × (a_i ω_i + a_j ω_j) with a = r once apart.
-        let vt = v_rel_after - n * v_rel_after.dot(&n) + n.cross(&(p.w[0] * r + p.w[1] * r));
-        -vt.dot(&t) / spec.tangential_speed
+        let vt = v_rel_after - n_end * v_rel_after.dot(&n_end)
+            + n_end.cross(&(p.w[0] * r + p.w[1] * r));
+        -vt.dot(&t_dir) / spec.tangential_speed
     });
     Ok(CollisionMeasurement {
         contact_duration: t_end - t_start,

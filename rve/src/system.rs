@@ -384,17 +384,22 @@ impl<L: ContactLaw> System<L> {
                     }
                     let d = d2.sqrt();
                     let state = contact_state(p, vp, wp, &l, i, j, r, d, touch);
-                    if corrected && prev_d2 >= touch * touch {
-                        // Touched a fraction θ of the step before t_{n+1}: the jump J acts
-                        // from t_{n+1} − θ dt, not from t_{n+1} − dt/2; the position
+                    if prev_d2 >= touch * touch {
+                        // Touched a fraction θ of the step before t_{n+1}: springs have
+                        // stretched over θ dt only. With a jumping law the jump J acts
+                        // from t_{n+1} − θ dt, not from t_{n+1} − dt/2, and the position
                         // missed J/m (θ dt)²/2.
                         let theta = crossing(d2, prev_d2, touch);
-                        let mut at_touch = state;
-                        at_touch.overlap = 0.0;
-                        let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
-                        *nu = jump.force * (0.5 * theta * theta * dt2);
-                        let f = law.interact(&state, &mut pair.history, dt);
-                        *o = add(&f, &scaled(&jump, theta - 0.5));
+                        let f = law.interact(&state, &mut pair.history, theta * dt);
+                        *o = if corrected {
+                            let mut at_touch = state;
+                            at_touch.overlap = 0.0;
+                            let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+                            *nu = jump.force * (0.5 * theta * theta * dt2);
+                            add(&f, &scaled(&jump, theta - 0.5))
+                        } else {
+                            f
+                        };
                     } else {
                         *o = law.interact(&state, &mut pair.history, dt);
                     }
