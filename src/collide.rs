@@ -88,7 +88,11 @@ fn positive(field: &str, v: Option<f64>) -> Result<f64, EngineError> {
     match v {
         Some(v) if v > 0.0 && v.is_finite() => Ok(v),
         Some(v) => Err(EngineError::invalid(field, v, "> 0")),
-        None => Err(EngineError::invalid(field, f64::NAN, "required for this law")),
+        None => Err(EngineError::invalid(
+            field,
+            f64::NAN,
+            "required for this law",
+        )),
     }
 }
 
@@ -153,11 +157,19 @@ impl CollideArgs {
         }
         let mu_d = self.dynamic_friction.unwrap_or(mu_s);
         if !(mu_d >= 0.0 && mu_d <= mu_s) {
-            return Err(EngineError::invalid("dynamic-friction", mu_d, &format!("[0, μ_s = {mu_s}]")));
+            return Err(EngineError::invalid(
+                "dynamic-friction",
+                mu_d,
+                &format!("[0, μ_s = {mu_s}]"),
+            ));
         }
         let ratio = self.tangential_stiffness_ratio;
         if !(ratio > 0.0 && ratio.is_finite()) {
-            return Err(EngineError::invalid("tangential-stiffness-ratio", ratio, "> 0"));
+            return Err(EngineError::invalid(
+                "tangential-stiffness-ratio",
+                ratio,
+                "> 0",
+            ));
         }
         Ok(Some(CoulombSpring {
             k: ratio * k_n,
@@ -188,7 +200,11 @@ pub fn run(args: &CollideArgs) -> Result<CollideReport, EngineError> {
         NormalKind::Linear => {
             let law = args.linear()?;
             let (t_c, e, dmax) = law.analytic(m_red, args.speed).ok_or_else(|| {
-                EngineError::invalid("damping", law.gamma, "below critical damping 2 sqrt(k m_red)")
+                EngineError::invalid(
+                    "damping",
+                    law.gamma,
+                    "below critical damping 2 sqrt(k m_red)",
+                )
             })?;
             let mut analytic = Analytic {
                 contact_duration: Some(t_c),
@@ -199,7 +215,8 @@ pub fn run(args: &CollideArgs) -> Result<CollideReport, EngineError> {
             let measured = match args.tangential(law.k)? {
                 None => collide(Composite::normal_only(law), &spec)?,
                 Some(t) => {
-                    analytic.tangential_restitution = linear_beta(&law, &t, m_red, args.speed, args.tangential_speed);
+                    analytic.tangential_restitution =
+                        linear_beta(&law, &t, m_red, args.speed, args.tangential_speed);
                     collide(Composite::with_friction(law, t), &spec)?
                 }
             };
@@ -285,14 +302,28 @@ pub fn table(report: &CollideReport) -> String {
     };
     let m = &report.measured;
     let a = &report.analytic;
-    let mut s = format!("{:<24} {:>18} {:>18} {:>10}\n", "quantity", "measured", "analytic", "rel. err");
-    s += &row("contact_duration [s]", Some(m.contact_duration), a.contact_duration);
+    let mut s = format!(
+        "{:<24} {:>18} {:>18} {:>10}\n",
+        "quantity", "measured", "analytic", "rel. err"
+    );
+    s += &row(
+        "contact_duration [s]",
+        Some(m.contact_duration),
+        a.contact_duration,
+    );
     s += &row("restitution", Some(m.restitution), a.restitution);
     s += &row("max_overlap [m]", Some(m.max_overlap), a.max_overlap);
     if m.tangential_restitution.is_some() {
-        s += &row("tangential_restitution", m.tangential_restitution, a.tangential_restitution);
+        s += &row(
+            "tangential_restitution",
+            m.tangential_restitution,
+            a.tangential_restitution,
+        );
     }
-    s += &format!("dt = {:.6e} s, {} steps in contact\n", m.dt, m.steps_in_contact);
+    s += &format!(
+        "dt = {:.6e} s, {} steps in contact\n",
+        m.dt, m.steps_in_contact
+    );
     s
 }
 

@@ -22,14 +22,19 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Collide(args) => grainlaw::collide::run(&args).map_err(|e| e.to_string()).and_then(|r| {
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?);
-            } else {
-                print!("{}", grainlaw::collide::table(&r));
-            }
-            Ok(())
-        }),
+        Command::Collide(args) => grainlaw::collide::run(&args)
+            .map_err(|e| e.to_string())
+            .and_then(|r| {
+                if args.json {
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?
+                    );
+                } else {
+                    print!("{}", grainlaw::collide::table(&r));
+                }
+                Ok(())
+            }),
         Command::Bench(args) => grainlaw::bench::run(&args),
     };
     match result {

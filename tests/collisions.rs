@@ -47,12 +47,24 @@ fn linear_spring_dashpot_converges_second_order_in_both_parameterisations() {
             let coarse = errors(&format!("{case} --dt-fraction 50 --onset-phase {phase}"));
             let fine = errors(&format!("{case} --dt-fraction 500 --onset-phase {phase}"));
             for k in 0..3 {
-                assert!(coarse[k] < 1e-3, "{case} phase {phase} quantity {k}: {:e} at t_c/50", coarse[k]);
-                assert!(fine[k] < 1e-5, "{case} phase {phase} quantity {k}: {:e} at t_c/500", fine[k]);
+                assert!(
+                    coarse[k] < 1e-3,
+                    "{case} phase {phase} quantity {k}: {:e} at t_c/50",
+                    coarse[k]
+                );
+                assert!(
+                    fine[k] < 1e-5,
+                    "{case} phase {phase} quantity {k}: {:e} at t_c/500",
+                    fine[k]
+                );
                 // Second order: a tenth of dt gives a hundredth of the error; 40 leaves
                 // room for the error's own phase dependence (first order would give 10).
                 if coarse[k] > 1e-6 {
-                    assert!(coarse[k] / fine[k] > 40.0, "{case} phase {phase} quantity {k}: ratio {}", coarse[k] / fine[k]);
+                    assert!(
+                        coarse[k] / fine[k] > 40.0,
+                        "{case} phase {phase} quantity {k}: ratio {}",
+                        coarse[k] / fine[k]
+                    );
                 }
             }
         }
@@ -70,8 +82,14 @@ fn strongly_damped_linear_contact_is_second_order_too() {
         let coarse = errors(&format!("{case} --dt-fraction 50"));
         let fine = errors(&format!("{case} --dt-fraction 500"));
         for k in 0..3 {
-            assert!(coarse[k] < 6.3e-3 && fine[k] < 6.3e-5, "phase {phase} quantity {k}: {coarse:?} {fine:?}");
-            assert!(coarse[k] / fine[k] > 40.0, "phase {phase} quantity {k}: {coarse:?} {fine:?}");
+            assert!(
+                coarse[k] < 6.3e-3 && fine[k] < 6.3e-5,
+                "phase {phase} quantity {k}: {coarse:?} {fine:?}"
+            );
+            assert!(
+                coarse[k] / fine[k] > 40.0,
+                "phase {phase} quantity {k}: {coarse:?} {fine:?}"
+            );
         }
     }
 }
@@ -99,7 +117,9 @@ fn elastic_hertz_duration_and_overlap() {
     assert!(rel(0.0286827, r.analytic.contact_duration) < 2e-5);
     assert!(rel(0.00974515, r.analytic.max_overlap) < 2e-6);
     for phase in [0.0, 0.5, 0.9] {
-        let e = errors(&format!("--normal hertz --youngs 2e5 --onset-phase {phase}"));
+        let e = errors(&format!(
+            "--normal hertz --youngs 2e5 --onset-phase {phase}"
+        ));
         assert!(e[0] < 1e-3 && e[2] < 1e-3, "phase {phase}: {e:?}");
         assert!(e[1] < 1e-4, "elastic restitution {e:?}");
     }
@@ -134,7 +154,10 @@ fn sticking_tangential_restitution() {
         let expected = -(std::f64::consts::PI * (3.5 * ratio).sqrt()).cos();
         let got = r.measured.tangential_restitution.unwrap();
         assert!(rel(expected, r.analytic.tangential_restitution) < 1e-12);
-        assert!((got - expected).abs() < 1e-3, "k_t/k_n = {ratio}: β = {got}, expected {expected}");
+        assert!(
+            (got - expected).abs() < 1e-3,
+            "k_t/k_n = {ratio}: β = {got}, expected {expected}"
+        );
     }
 }
 
@@ -149,7 +172,10 @@ fn gross_sliding_tangential_restitution() {
     let expected = -1.0 + 7.0 * 0.01 * 0.1 / 0.02;
     assert!(rel(expected, r.analytic.tangential_restitution) < 1e-12);
     let got = r.measured.tangential_restitution.unwrap();
-    assert!((got - expected).abs() < 1e-3, "β = {got}, expected {expected}");
+    assert!(
+        (got - expected).abs() < 1e-3,
+        "β = {got}, expected {expected}"
+    );
 }
 
 /// Static vs dynamic friction: with k_t v_t / (k_n v_n) = (2/7)(0.05) ≈ 0.0143 the
@@ -168,8 +194,14 @@ fn static_friction_distinguished_from_dynamic() {
     let stick_lo = beta("--friction 0.02 --dynamic-friction 0.01");
     let slide = beta("--friction 0.01 --dynamic-friction 0.01");
     assert!((stick_hi - 1.0).abs() < 1e-3, "sticking β = {stick_hi}");
-    assert_eq!(stick_hi, stick_lo, "μ_d must not matter while the contact sticks");
-    assert!(stick_lo - slide > 0.1, "μ_s > μ_d must change the outcome: {stick_lo} vs {slide}");
+    assert_eq!(
+        stick_hi, stick_lo,
+        "μ_d must not matter while the contact sticks"
+    );
+    assert!(
+        stick_lo - slide > 0.1,
+        "μ_s > μ_d must change the outcome: {stick_lo} vs {slide}"
+    );
 }
 
 #[test]
@@ -177,7 +209,10 @@ fn bad_collision_input_is_refused_with_the_field_name() {
     let argv = ["collide", "--contact-time", "1e-3", "--restitution", "1.5"];
     let cli = Cli::try_parse_from(argv).unwrap();
     let err = run(&cli.args).unwrap_err().to_string();
-    assert!(err.contains("restitution") && err.contains("1.5") && err.contains("(0, 1]"), "{err}");
+    assert!(
+        err.contains("restitution") && err.contains("1.5") && err.contains("(0, 1]"),
+        "{err}"
+    );
     let cli = Cli::try_parse_from(["collide", "--stiffness=-1"]).unwrap();
     let err = run(&cli.args).unwrap_err().to_string();
     assert!(err.contains("stiffness") && err.contains("> 0"), "{err}");

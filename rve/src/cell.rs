@@ -178,7 +178,8 @@ mod tests {
             let (w, shift) = cell.wrap(&x);
             let s = cell.to_reduced(&w);
             assert!(s.iter().all(|&c| (0.0..1.0).contains(&c)), "{s:?}");
-            let back = w + cell.matrix() * Vector3::new(shift[0] as f64, shift[1] as f64, shift[2] as f64);
+            let back =
+                w + cell.matrix() * Vector3::new(shift[0] as f64, shift[1] as f64, shift[2] as f64);
             assert!((back - x).norm() < 1e-12);
         }
     }

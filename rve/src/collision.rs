@@ -58,17 +58,28 @@ pub fn collide<L: ContactLaw>(
         }
     }
     if !(spec.tangential_speed.is_finite() && spec.tangential_speed >= 0.0) {
-        return Err(EngineError::invalid("tangential-speed", spec.tangential_speed, ">= 0"));
+        return Err(EngineError::invalid(
+            "tangential-speed",
+            spec.tangential_speed,
+            ">= 0",
+        ));
     }
-    if !(spec.dt_fraction >= crate::system::MIN_STEPS_PER_CONTACT) {
+    if spec.dt_fraction.is_nan() || spec.dt_fraction < crate::system::MIN_STEPS_PER_CONTACT {
         return Err(EngineError::invalid(
             "dt-fraction",
             spec.dt_fraction,
-            &format!(">= {} (50 recommended)", crate::system::MIN_STEPS_PER_CONTACT),
+            &format!(
+                ">= {} (50 recommended)",
+                crate::system::MIN_STEPS_PER_CONTACT
+            ),
         ));
     }
     if !(0.0..1.0).contains(&spec.onset_phase) {
-        return Err(EngineError::invalid("onset-phase", spec.onset_phase, "[0, 1)"));
+        return Err(EngineError::invalid(
+            "onset-phase",
+            spec.onset_phase,
+            "[0, 1)",
+        ));
     }
     let r = spec.radius;
     let mut particles = Particles::default();
@@ -142,8 +153,8 @@ pub fn collide<L: ContactLaw>(
     let restitution = v_rel_after.dot(&n_end) / spec.normal_speed;
     let tangential_restitution = (spec.tangential_speed > 0.0).then(|| {
         // Contact-point velocity: v_t + n × (a_i ω_i + a_j ω_j) with a = r once apart.
-        let vt = v_rel_after - n_end * v_rel_after.dot(&n_end)
-            + n_end.cross(&(p.w[0] * r + p.w[1] * r));
+        let vt =
+            v_rel_after - n_end * v_rel_after.dot(&n_end) + n_end.cross(&(p.w[0] * r + p.w[1] * r));
         -vt.dot(&t_dir) / spec.tangential_speed
     });
     Ok(CollisionMeasurement {

@@ -29,7 +29,11 @@ pub const SHIFTS: [[i32; 3]; 27] = {
     let mut s = [[0i32; 3]; 27];
     let mut k = 0;
     while k < 27 {
-        s[k] = [(k / 9) as i32 - 1, ((k / 3) % 3) as i32 - 1, (k % 3) as i32 - 1];
+        s[k] = [
+            (k / 9) as i32 - 1,
+            ((k / 3) % 3) as i32 - 1,
+            (k % 3) as i32 - 1,
+        ];
         k += 1;
     }
     s
@@ -240,10 +244,25 @@ mod tests {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
         for &(tilt, n) in &[(0.0, 300), (0.45, 300), (0.3, 40)] {
             let l = 8.0;
-            let cell = Cell::new(nalgebra::Matrix3::new(l, tilt * l, 0.1, 0.0, l, -0.2 * l, 0.0, 0.0, l)).unwrap();
+            let cell = Cell::new(nalgebra::Matrix3::new(
+                l,
+                tilt * l,
+                0.1,
+                0.0,
+                l,
+                -0.2 * l,
+                0.0,
+                0.0,
+                l,
+            ))
+            .unwrap();
             let x: Vec<_> = (0..n)
                 .map(|_| {
-                    let s = Vector3::new(rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>());
+                    let s = Vector3::new(
+                        rng.random::<f64>(),
+                        rng.random::<f64>(),
+                        rng.random::<f64>(),
+                    );
                     cell.to_cartesian(&s)
                 })
                 .collect();

@@ -63,7 +63,8 @@ impl Packing {
         let mut len = [0.0; 3];
         let mut tilt = [0.0; 3];
         let mut atoms: Vec<(u64, f64, f64, Vector3<f64>)> = Vec::new();
-        let mut vel: std::collections::HashMap<u64, (Vector3<f64>, Vector3<f64>)> = Default::default();
+        let mut vel: std::collections::HashMap<u64, (Vector3<f64>, Vector3<f64>)> =
+            Default::default();
         let mut section = "";
         for (lineno, raw) in text.lines().enumerate() {
             let line = raw.split('#').next().unwrap_or("").trim();
@@ -82,7 +83,9 @@ impl Packing {
                 [a, b, c, "xy", "xz", "yz"] => tilt = [num(a)?, num(b)?, num(c)?],
                 ["Atoms", ..] => section = "atoms",
                 ["Velocities", ..] => section = "velocities",
-                [word, ..] if word.chars().next().is_some_and(|c| c.is_alphabetic()) => section = "other",
+                [word, ..] if word.chars().next().is_some_and(|c| c.is_alphabetic()) => {
+                    section = "other"
+                }
                 _ if section == "atoms" => {
                     if f.len() < 7 {
                         return Err(format!(
@@ -109,7 +112,9 @@ impl Packing {
         if atoms.is_empty() {
             return Err("no Atoms section with atom_style sphere lines".into());
         }
-        let h = Matrix3::new(len[0], tilt[0], tilt[1], 0.0, len[1], tilt[2], 0.0, 0.0, len[2]);
+        let h = Matrix3::new(
+            len[0], tilt[0], tilt[1], 0.0, len[1], tilt[2], 0.0, 0.0, len[2],
+        );
         let cell = Cell::new(h).ok_or("the box is degenerate")?;
         let origin = Vector3::from(lo);
         let mut particles = Particles::default();
@@ -131,19 +136,54 @@ impl Packing {
         let h = self.cell.matrix();
         let p = &self.particles;
         let mut s = String::new();
-        let _ = writeln!(s, "LAMMPS data file written by grainlaw\n\n{} atoms\n1 atom types\n", p.len());
-        let _ = writeln!(s, "0 {:.17e} xlo xhi\n0 {:.17e} ylo yhi\n0 {:.17e} zlo zhi", h[(0, 0)], h[(1, 1)], h[(2, 2)]);
-        let _ = writeln!(s, "{:.17e} {:.17e} {:.17e} xy xz yz\n\nAtoms # sphere\n", h[(0, 1)], h[(0, 2)], h[(1, 2)]);
+        let _ = writeln!(
+            s,
+            "LAMMPS data file written by grainlaw\n\n{} atoms\n1 atom types\n",
+            p.len()
+        );
+        let _ = writeln!(
+            s,
+            "0 {:.17e} xlo xhi\n0 {:.17e} ylo yhi\n0 {:.17e} zlo zhi",
+            h[(0, 0)],
+            h[(1, 1)],
+            h[(2, 2)]
+        );
+        let _ = writeln!(
+            s,
+            "{:.17e} {:.17e} {:.17e} xy xz yz\n\nAtoms # sphere\n",
+            h[(0, 1)],
+            h[(0, 2)],
+            h[(1, 2)]
+        );
         for i in 0..p.len() {
             let d = 2.0 * p.radius[i];
             let rho = p.mass(i) / p.volume(i);
             let x = self.cell.wrap(&p.x[i]).0;
-            let _ = writeln!(s, "{} 1 {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, d, rho, x[0], x[1], x[2]);
+            let _ = writeln!(
+                s,
+                "{} 1 {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                i + 1,
+                d,
+                rho,
+                x[0],
+                x[1],
+                x[2]
+            );
         }
         let _ = writeln!(s, "\nVelocities\n");
         for i in 0..p.len() {
             let (v, w) = (p.v[i], p.w[i]);
-            let _ = writeln!(s, "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, v[0], v[1], v[2], w[0], w[1], w[2]);
+            let _ = writeln!(
+                s,
+                "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                i + 1,
+                v[0],
+                v[1],
+                v[2],
+                w[0],
+                w[1],
+                w[2]
+            );
         }
         s
     }

@@ -240,12 +240,13 @@ impl<L: ContactLaw> System<L> {
         self.compute_forces(dt);
 
         // 5.
-        let implicit = (Matrix3::identity() + l * half)
-            .try_inverse()
-            .ok_or(EngineError::Unstable {
-                step: self.counters.steps,
-                what: "velocity gradient too large for the time step".into(),
-            })?;
+        let implicit =
+            (Matrix3::identity() + l * half)
+                .try_inverse()
+                .ok_or(EngineError::Unstable {
+                    step: self.counters.steps,
+                    what: "velocity gradient too large for the time step".into(),
+                })?;
         let p = &mut self.particles;
         (
             p.v.par_chunks_mut(chunk),
@@ -342,99 +343,96 @@ impl<L: ContactLaw> System<L> {
 
     /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
     /// (zero for the evaluation at set-up).
+    ///
+    /// With several threads the pairs are evaluated in parallel into `pair_force` and
+    /// each particle then sums its own pairs in pair order. With one thread the same
+    /// sums are made by scattering in pair order while evaluating, which adds to every
+    /// particle in exactly the same order: bit-identical, one pass fewer.
     fn compute_forces(&mut self, dt: f64) {
         let images = image_vectors(&self.cell);
-        let l = self.velocity_gradient;
-        let law = &self.law;
-        let p = &self.particles;
-        let (vp, wp) = (&self.v_pred, &self.w_pred);
-        let chunk = chunk_len(self.pairs.len());
-        let corrected = self.impulse_correction && dt > 0.0;
-        let dt2 = dt * dt;
-        self.pairs
-            .par_chunks_mut(chunk)
-            .zip(self.pair_force.par_chunks_mut(chunk))
-            .zip(self.pair_nudge.par_chunks_mut(chunk))
-            .for_each(|((pairs, out), nudge)| {
-                for ((pair, o), nu) in pairs.iter_mut().zip(out.iter_mut()).zip(nudge.iter_mut()) {
-                    let (i, j) = (pair.i as usize, pair.j as usize);
-                    let r = p.x[i] - p.x[j] - images[pair.shift as usize];
-                    let d2 = r.norm_squared();
-                    let touch = p.radius[i] + p.radius[j];
-                    let reach = touch + law.reach();
-                    let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
-                    if d2 >= reach * reach {
-                        // Parted a fraction θ of the step after t_n: the force's jump J
-                        // (its value at δ = 0) acted until t_n + θ dt, not t_n + dt/2.
-                        // Correct the impulse by J (θ − ½) dt and the position by
-                        // −J/m (1−θ)² dt²/2; the continuous rest of the force is
-                        // second-order already.
-                        if corrected && prev_d2 < touch * touch {
-                            let theta = crossing(prev_d2, d2, touch);
-                            let mut at_touch = contact_state(p, vp, wp, &l, i, j, r, d2.sqrt(), touch);
-                            at_touch.overlap = 0.0;
-                            let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
-                            *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
-                            *o = scaled(&jump, theta - 0.5);
-                        } else {
-                            *o = PairForce::default();
-                        }
-                        pair.history = Default::default();
-                        continue;
-                    }
-                    let d = d2.sqrt();
-                    let state = contact_state(p, vp, wp, &l, i, j, r, d, touch);
-                    if prev_d2 >= touch * touch {
-                        // Touched a fraction θ of the step before t_{n+1}: springs have
-                        // stretched over θ dt only. With a jumping law the jump J acts
-                        // from t_{n+1} − θ dt, not from t_{n+1} − dt/2, and the position
-                        // missed J/m (θ dt)²/2.
-                        let theta = crossing(d2, prev_d2, touch);
-                        let f = law.interact(&state, &mut pair.history, theta * dt);
-                        *o = if corrected {
-                            let mut at_touch = state;
-                            at_touch.overlap = 0.0;
-                            let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
-                            *nu = jump.force * (0.5 * theta * theta * dt2);
-                            add(&f, &scaled(&jump, theta - 0.5))
-                        } else {
-                            f
-                        };
-                    } else {
-                        *o = law.interact(&state, &mut pair.history, dt);
-                    }
-                }
-            });
-
-        let pf = &self.pair_force;
-        let start = &self.incidence_start;
-        let entries = &self.incidence;
+        let ctx = PairContext {
+            law: &self.law,
+            images: &images,
+            l: self.velocity_gradient,
+            corrected: self.impulse_correction && dt > 0.0,
+            dt,
+        };
         let p = &mut self.particles;
-        let chunk = chunk_len(p.len());
-        p.force
-            .par_chunks_mut(chunk)
-            .zip(p.torque.par_chunks_mut(chunk))
-            .enumerate()
-            .for_each(|(c, (f, t))| {
-                for k in 0..f.len() {
-                    let i = c * chunk + k;
-                    let mut fi = Vector3::zeros();
-                    let mut ti = Vector3::zeros();
-                    for &e in &entries[start[i] as usize..start[i + 1] as usize] {
-                        let q = &pf[(e >> 1) as usize];
-                        if e & 1 == 0 {
-                            fi += q.force;
-                            ti += q.torque_i;
-                        } else {
-                            fi -= q.force;
-                            ti += q.torque_j;
-                        }
+        let kin = Kinematics {
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            v_pred: &self.v_pred,
+            w_pred: &self.w_pred,
+            radius: &p.radius,
+            inv_mass: &p.inv_mass,
+        };
+        let nudged = if rayon::current_num_threads() == 1 {
+            let (force, torque) = (&mut p.force, &mut p.torque);
+            force.fill(Vector3::zeros());
+            torque.fill(Vector3::zeros());
+            let mut nudged = false;
+            for ((pair, o), nu) in self
+                .pairs
+                .iter_mut()
+                .zip(&mut self.pair_force)
+                .zip(&mut self.pair_nudge)
+            {
+                nudged |= ctx.evaluate(&kin, pair, o, nu);
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                force[i] += o.force;
+                torque[i] += o.torque_i;
+                force[j] -= o.force;
+                torque[j] += o.torque_j;
+            }
+            nudged
+        } else {
+            let chunk = chunk_len(self.pairs.len());
+            let nudged = self
+                .pairs
+                .par_chunks_mut(chunk)
+                .zip(self.pair_force.par_chunks_mut(chunk))
+                .zip(self.pair_nudge.par_chunks_mut(chunk))
+                .map(|((pairs, out), nudge)| {
+                    let mut nudged = false;
+                    for ((pair, o), nu) in
+                        pairs.iter_mut().zip(out.iter_mut()).zip(nudge.iter_mut())
+                    {
+                        nudged |= ctx.evaluate(&kin, pair, o, nu);
                     }
-                    f[k] = fi;
-                    t[k] = ti;
-                }
-            });
-        if corrected {
+                    nudged
+                })
+                .reduce(|| false, |a, b| a || b);
+            let pf = &self.pair_force;
+            let start = &self.incidence_start;
+            let entries = &self.incidence;
+            let chunk = chunk_len(p.len());
+            p.force
+                .par_chunks_mut(chunk)
+                .zip(p.torque.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(c, (f, t))| {
+                    for k in 0..f.len() {
+                        let i = c * chunk + k;
+                        let mut fi = Vector3::zeros();
+                        let mut ti = Vector3::zeros();
+                        for &e in &entries[start[i] as usize..start[i + 1] as usize] {
+                            let q = &pf[(e >> 1) as usize];
+                            if e & 1 == 0 {
+                                fi += q.force;
+                                ti += q.torque_i;
+                            } else {
+                                fi -= q.force;
+                                ti += q.torque_j;
+                            }
+                        }
+                        f[k] = fi;
+                        t[k] = ti;
+                    }
+                });
+            nudged
+        };
+        if nudged {
             self.apply_nudges();
         }
     }
@@ -455,7 +453,10 @@ impl<L: ContactLaw> System<L> {
     }
 
     /// Geometry and kinematics of every interacting pair, with its force on i.
-    fn for_each_contact(&self, mut visit: impl FnMut(&Pair<L::History>, &ContactState, Vector3<f64>, &PairForce)) {
+    fn for_each_contact(
+        &self,
+        mut visit: impl FnMut(&Pair<L::History>, &ContactState, Vector3<f64>, &PairForce),
+    ) {
         let images = image_vectors(&self.cell);
         let p = &self.particles;
         for (pair, f) in self.pairs.iter().zip(&self.pair_force) {
@@ -467,7 +468,16 @@ impl<L: ContactLaw> System<L> {
             if d2 >= reach * reach {
                 continue;
             }
-            let s = contact_state(p, &p.v, &p.w, &self.velocity_gradient, i, j, r, d2.sqrt(), touch);
+            let kin = Kinematics {
+                x: &p.x,
+                v: &p.v,
+                w: &p.w,
+                v_pred: &p.v,
+                w_pred: &p.w,
+                radius: &p.radius,
+                inv_mass: &p.inv_mass,
+            };
+            let s = contact_state(&kin, &self.velocity_gradient, i, j, r, d2.sqrt(), touch);
             visit(pair, &s, r, f);
         }
     }
@@ -477,7 +487,8 @@ impl<L: ContactLaw> System<L> {
         let p = &self.particles;
         (0..p.len())
             .map(|i| {
-                0.5 * p.v[i].norm_squared() / p.inv_mass[i] + 0.5 * p.w[i].norm_squared() / p.inv_inertia[i]
+                0.5 * p.v[i].norm_squared() / p.inv_mass[i]
+                    + 0.5 * p.w[i].norm_squared() / p.inv_inertia[i]
             })
             .sum()
     }
@@ -534,12 +545,93 @@ impl<L: ContactLaw> System<L> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The particle arrays a contact reads.
+struct Kinematics<'a> {
+    x: &'a [Vector3<f64>],
+    /// Half-step velocities (spring increments).
+    v: &'a [Vector3<f64>],
+    w: &'a [Vector3<f64>],
+    /// Predicted end-of-step velocities (dashpots).
+    v_pred: &'a [Vector3<f64>],
+    w_pred: &'a [Vector3<f64>],
+    radius: &'a [f64],
+    inv_mass: &'a [f64],
+}
+
+/// What every pair evaluation of one step shares.
+struct PairContext<'a, L> {
+    law: &'a L,
+    images: &'a [Vector3<f64>; 27],
+    l: Matrix3<f64>,
+    corrected: bool,
+    dt: f64,
+}
+
+impl<L: ContactLaw> PairContext<'_, L> {
+    /// Evaluate one pair into `o` (and `nu`, the position correction at touching or
+    /// parting). Returns whether `nu` was set.
+    #[inline(always)]
+    fn evaluate(
+        &self,
+        k: &Kinematics,
+        pair: &mut Pair<L::History>,
+        o: &mut PairForce,
+        nu: &mut Vector3<f64>,
+    ) -> bool {
+        let (law, dt) = (self.law, self.dt);
+        let dt2 = dt * dt;
+        let (i, j) = (pair.i as usize, pair.j as usize);
+        let r = k.x[i] - k.x[j] - self.images[pair.shift as usize];
+        let d2 = r.norm_squared();
+        let touch = k.radius[i] + k.radius[j];
+        let reach = touch + law.reach();
+        let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
+        if d2 >= reach * reach {
+            // Parted a fraction θ of the step after t_n: the force's jump J (its value
+            // at δ = 0) acted until t_n + θ dt, not t_n + dt/2. Correct the impulse by
+            // J (θ − ½) dt and the position by −J/m (1−θ)² dt²/2; the continuous rest
+            // of the force is second-order already.
+            let mut nudged = false;
+            *o = if self.corrected && prev_d2 < touch * touch {
+                let theta = crossing(prev_d2, d2, touch);
+                let mut at_touch = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+                at_touch.overlap = 0.0;
+                let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+                *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
+                nudged = true;
+                scaled(&jump, theta - 0.5)
+            } else {
+                PairForce::default()
+            };
+            pair.history = Default::default();
+            return nudged;
+        }
+        let state = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+        if prev_d2 < touch * touch || prev_d2.is_nan() {
+            *o = law.interact(&state, &mut pair.history, dt);
+            return false;
+        }
+        // Touched a fraction θ of the step before t_{n+1}: springs have stretched over
+        // θ dt only. With a jumping law the jump J acts from t_{n+1} − θ dt, not from
+        // t_{n+1} − dt/2, and the position missed J/m (θ dt)²/2.
+        let theta = crossing(d2, prev_d2, touch);
+        let f = law.interact(&state, &mut pair.history, theta * dt);
+        if !self.corrected {
+            *o = f;
+            return false;
+        }
+        let mut at_touch = state;
+        at_touch.overlap = 0.0;
+        let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+        *nu = jump.force * (0.5 * theta * theta * dt2);
+        *o = add(&f, &scaled(&jump, theta - 0.5));
+        true
+    }
+}
+
 #[inline(always)]
 fn contact_state(
-    p: &Particles,
-    v_pred: &[Vector3<f64>],
-    w_pred: &[Vector3<f64>],
+    k: &Kinematics,
     l: &Matrix3<f64>,
     i: usize,
     j: usize,
@@ -549,14 +641,14 @@ fn contact_state(
 ) -> ContactState {
     let n = r / d;
     let overlap = touch - d;
-    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let (ri, rj) = (k.radius[i], k.radius[j]);
     let (ai, aj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     // The affine part L r does not depend on which periodic image of j touches i.
     let affine = l * r;
-    let rel = v_pred[i] - v_pred[j] + affine;
-    let rel_half = p.v[i] - p.v[j] + affine;
-    let spin = w_pred[i] * ai + w_pred[j] * aj;
-    let spin_half = p.w[i] * ai + p.w[j] * aj;
+    let rel = k.v_pred[i] - k.v_pred[j] + affine;
+    let rel_half = k.v[i] - k.v[j] + affine;
+    let spin = k.w_pred[i] * ai + k.w_pred[j] * aj;
+    let spin_half = k.w[i] * ai + k.w[j] * aj;
     let rn = n.dot(&rel);
     let rn_half = n.dot(&rel_half);
     ContactState {
@@ -565,11 +657,11 @@ fn contact_state(
         overlap_rate: -rn,
         vt: rel - n * rn + n.cross(&spin),
         vt_half: rel_half - n * rn_half + n.cross(&spin_half),
-        w_rel: w_pred[i] - w_pred[j],
-        w_rel_half: p.w[i] - p.w[j],
+        w_rel: k.w_pred[i] - k.w_pred[j],
+        w_rel_half: k.w[i] - k.w[j],
         radius_i: ri,
         radius_j: rj,
-        m_red: 1.0 / (p.inv_mass[i] + p.inv_mass[j]),
+        m_red: 1.0 / (k.inv_mass[i] + k.inv_mass[j]),
         r_eff: ri * rj / (ri + rj),
     }
 }
@@ -614,18 +706,35 @@ fn chunk_len(n: usize) -> usize {
 
 fn validate_particles(p: &Particles) -> Result<(), EngineError> {
     if p.is_empty() {
-        return Err(EngineError::invalid("particles", 0.0, "at least 1 particle"));
+        return Err(EngineError::invalid(
+            "particles",
+            0.0,
+            "at least 1 particle",
+        ));
     }
     for i in 0..p.len() {
         let r = p.radius[i];
         if !(r > 0.0 && r.is_finite()) {
-            return Err(EngineError::invalid(&format!("radius of particle {i}"), r, "> 0 and finite"));
+            return Err(EngineError::invalid(
+                &format!("radius of particle {i}"),
+                r,
+                "> 0 and finite",
+            ));
         }
         let m = 1.0 / p.inv_mass[i];
         if !(m > 0.0 && m.is_finite()) {
-            return Err(EngineError::invalid(&format!("mass of particle {i}"), m, "> 0 and finite"));
+            return Err(EngineError::invalid(
+                &format!("mass of particle {i}"),
+                m,
+                "> 0 and finite",
+            ));
         }
-        if !p.x[i].iter().chain(p.v[i].iter()).chain(p.w[i].iter()).all(|c| c.is_finite()) {
+        if !p.x[i]
+            .iter()
+            .chain(p.v[i].iter())
+            .chain(p.w[i].iter())
+            .all(|c| c.is_finite())
+        {
             return Err(EngineError::invalid(
                 &format!("position/velocity of particle {i}"),
                 f64::NAN,
@@ -642,14 +751,18 @@ pub fn choose_time_step<L: ContactLaw>(
     p: &Particles,
     policy: &TimeStepPolicy,
 ) -> Result<(f64, f64), EngineError> {
-    if !(policy.steps_per_contact >= MIN_STEPS_PER_CONTACT) {
+    if policy.steps_per_contact.is_nan() || policy.steps_per_contact < MIN_STEPS_PER_CONTACT {
         return Err(EngineError::invalid(
             "steps_per_contact",
             policy.steps_per_contact,
             &format!(">= {MIN_STEPS_PER_CONTACT} (50 recommended)"),
         ));
     }
-    let m_min = p.inv_mass.iter().map(|im| 1.0 / im).fold(f64::INFINITY, f64::min);
+    let m_min = p
+        .inv_mass
+        .iter()
+        .map(|im| 1.0 / im)
+        .fold(f64::INFINITY, f64::min);
     let r_min = p.min_radius();
     let t_c = law.contact_time(0.5 * m_min, 0.5 * r_min, policy.reference_speed);
     if !(t_c > 0.0 && t_c.is_finite()) {
