@@ -88,8 +88,9 @@ pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
     )
     .map_err(|e| e.to_string())?;
     sys.velocity_gradient = Matrix3::new(0.0, SHEAR_RATE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    // Streaming profile as LAMMPS' `velocity ramp` + `remap v`: the fluctuation is the
-    // packing's velocity, the affine part is implicit.
+    // LAMMPS adds the streaming profile with `velocity ramp` and keeps it with
+    // `remap v`; here it is the affine field L x, implicit in the fluctuation velocities.
+    // A few untimed steps first, as LAMMPS' `run 0` set-up is untimed too.
     sys.run(20).map_err(|e| e.to_string())?;
     let t0 = Instant::now();
     sys.run(steps).map_err(|e| e.to_string())?;

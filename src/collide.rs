@@ -261,10 +261,9 @@ fn linear_beta(
     if v_t <= 0.0 || t.gamma != 0.0 || t.gamma_per_mass != 0.0 {
         return None;
     }
-    let (t_c, _, _) = law.analytic(m_red, v_n)?;
-    let w0 = (law.k / m_red).sqrt();
-    let eta = law.gamma / (2.0 * m_red);
-    let w = (w0 * w0 - eta * eta).sqrt();
+    let (_, eta, w) = law.oscillator(m_red)?;
+    let t_c = std::f64::consts::PI / w;
+    let gamma = law.damping(m_red);
     let wt = (t.k / (2.0 / 7.0 * m_red)).sqrt();
     // Sticking: |k_t ξ(t)| ≤ μ_s f_n(t) over the whole contact, with
     // ξ = (v_t/ω_t) sin(ω_t t) and the damped normal solution δ = (v_n/ω) e^{−ηt} sin(ωt).
@@ -272,13 +271,13 @@ fn linear_beta(
         let s = t_c * k as f64 / 2000.0;
         let delta = v_n / w * (-eta * s).exp() * (w * s).sin();
         let rate = v_n / w * (-eta * s).exp() * (w * (w * s).cos() - eta * (w * s).sin());
-        let fnorm = (law.k * delta + law.gamma * rate).max(0.0);
+        let fnorm = (law.k * delta + gamma * rate).max(0.0);
         (t.k * v_t / wt * (wt * s).sin()).abs() <= t.mu_static * fnorm
     });
     if sticks {
         return Some(-(wt * t_c).cos());
     }
-    if law.gamma == 0.0 {
+    if gamma == 0.0 {
         let v_t_end = v_t - 7.0 * t.mu_dynamic * v_n;
         // Sliding from the first instant and never re-sticking: the spring's test force
         // grows faster than the friction limit, k_t v_t(t) ≥ μ_s k_n v_n at every t.
@@ -291,17 +290,15 @@ fn linear_beta(
 
 /// The readable table.
 pub fn table(report: &CollideReport) -> String {
+    let cell = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.9e}"));
     let row = |name: &str, m: Option<f64>, a: Option<f64>| {
-        let m = m.map_or("—".into(), |v| format!("{v:.9e}"));
-        let (a, rel) = match (report_value(a), m.parse::<f64>().ok()) {
-            (Some(a), Some(mv)) => (format!("{a:.9e}"), format!("{:.2e}", ((mv - a) / a).abs())),
-            (Some(a), None) => (format!("{a:.9e}"), "—".into()),
-            _ => ("—".into(), "—".into()),
+        let rel = match (m, a) {
+            (Some(m), Some(a)) => format!("{:.2e}", ((m - a) / a).abs()),
+            _ => "—".into(),
         };
-        format!("{name:<24} {m:>18} {a:>18} {rel:>10}\n")
+        format!("{name:<24} {:>18} {:>18} {rel:>10}\n", cell(m), cell(a))
     };
-    let m = &report.measured;
-    let a = &report.analytic;
+    let (m, a) = (&report.measured, &report.analytic);
     let mut s = format!(
         "{:<24} {:>18} {:>18} {:>10}\n",
         "quantity", "measured", "analytic", "rel. err"
@@ -325,8 +322,4 @@ pub fn table(report: &CollideReport) -> String {
         m.dt, m.steps_in_contact
     );
     s
-}
-
-fn report_value(v: Option<f64>) -> Option<f64> {
-    v.filter(|x| x.is_finite())
 }

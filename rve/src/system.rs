@@ -90,6 +90,8 @@ pub struct System<L: ContactLaw> {
     pub time: f64,
     pub counters: Counters,
     skin: f64,
+    /// The neighbour list's reach for the largest pair: 2 r_max + law reach + skin.
+    list_cutoff: f64,
     /// Whether the law's force jumps at touching (a dashpot that does not vanish at
     /// δ = 0): then the impulses at touching and parting are corrected for the instant
     /// inside the step, which keeps the collision second-order in dt.
@@ -129,6 +131,7 @@ impl<L: ContactLaw> System<L> {
             sort_along_curve(&mut particles, &cell);
         }
         let skin = options.skin_fraction * 2.0 * particles.max_radius();
+        let list_cutoff = 2.0 * particles.max_radius() + law.reach() + skin;
         let n = particles.len();
         let impulse_correction = law.jumps_at_touch();
         let mut sys = Self {
@@ -141,6 +144,7 @@ impl<L: ContactLaw> System<L> {
             time: 0.0,
             counters: Counters::default(),
             skin,
+            list_cutoff,
             impulse_correction,
             pairs: Vec::new(),
             pair_force: Vec::new(),
@@ -221,8 +225,8 @@ impl<L: ContactLaw> System<L> {
                     x[k] += v[k] * dt;
                 }
             });
-        let a = affine_map(&l, dt);
         if l != Matrix3::zeros() {
+            let a = affine_map(&l, dt);
             p.x.par_chunks_mut(chunk).for_each(|xs| {
                 for x in xs {
                     *x = a * *x;
@@ -280,8 +284,7 @@ impl<L: ContactLaw> System<L> {
             .map(|(x, s0)| (x - h * s0).norm_squared())
             .reduce(|| 0.0, f64::max);
         let stretch = (h * self.h_at_build_inv - Matrix3::identity()).norm();
-        let cutoff = 2.0 * self.particles.max_radius() + self.skin;
-        2.0 * max_d2.sqrt() + stretch * cutoff >= self.skin
+        2.0 * max_d2.sqrt() + stretch * self.list_cutoff >= self.skin
     }
 
     /// Reduce the cell basis, wrap the positions, rebuild the pair list and carry the
@@ -290,12 +293,11 @@ impl<L: ContactLaw> System<L> {
         if self.cell.reduce_basis().is_some() {
             self.counters.basis_reductions += 1;
         }
-        let reach = 2.0 * self.particles.max_radius() + self.law.reach() + self.skin;
         let widths = self.cell.perpendicular_widths();
-        if widths.min() <= 2.0 * reach {
+        if widths.min() <= 2.0 * self.list_cutoff {
             return Err(EngineError::CellTooSmall {
                 width: widths.min(),
-                required: 2.0 * reach,
+                required: 2.0 * self.list_cutoff,
             });
         }
         let cell = &self.cell;
@@ -459,6 +461,16 @@ impl<L: ContactLaw> System<L> {
     ) {
         let images = image_vectors(&self.cell);
         let p = &self.particles;
+        // Full-step velocities for both sets: this is a diagnostic, not a force.
+        let kin = Kinematics {
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            v_pred: &p.v,
+            w_pred: &p.w,
+            radius: &p.radius,
+            inv_mass: &p.inv_mass,
+        };
         for (pair, f) in self.pairs.iter().zip(&self.pair_force) {
             let (i, j) = (pair.i as usize, pair.j as usize);
             let r = p.x[i] - p.x[j] - images[pair.shift as usize];
@@ -468,15 +480,6 @@ impl<L: ContactLaw> System<L> {
             if d2 >= reach * reach {
                 continue;
             }
-            let kin = Kinematics {
-                x: &p.x,
-                v: &p.v,
-                w: &p.w,
-                v_pred: &p.v,
-                w_pred: &p.w,
-                radius: &p.radius,
-                inv_mass: &p.inv_mass,
-            };
             let s = contact_state(&kin, &self.velocity_gradient, i, j, r, d2.sqrt(), touch);
             visit(pair, &s, r, f);
         }

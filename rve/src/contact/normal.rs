@@ -49,23 +49,26 @@ impl LinearSpringDashpot {
         }
     }
 
-    fn damping(&self, m_red: f64) -> f64 {
+    /// The effective dashpot `γ + γ_per_mass · m_red`.
+    pub fn damping(&self, m_red: f64) -> f64 {
         self.gamma + self.gamma_per_mass * m_red
+    }
+
+    /// The pair's damped oscillator: `(ω0, η0, ω)` with `ω0² = k/m_red`,
+    /// `η0 = γ_eff/(2 m_red)`, `ω² = ω0² − η0²`. `None` when overdamped.
+    pub fn oscillator(&self, m_red: f64) -> Option<(f64, f64, f64)> {
+        let w0sq = self.k / m_red;
+        let eta0 = self.damping(m_red) / (2.0 * m_red);
+        let wsq = w0sq - eta0 * eta0;
+        (wsq > 0.0).then(|| (w0sq.sqrt(), eta0, wsq.sqrt()))
     }
 
     /// Analytic duration, restitution and maximum overlap of a binary collision
     /// (`contact_laws.md`, linear spring-dashpot). `None` when overdamped.
     pub fn analytic(&self, m_red: f64, speed: f64) -> Option<(f64, f64, f64)> {
-        let w0sq = self.k / m_red;
-        let eta0 = self.damping(m_red) / (2.0 * m_red);
-        let wsq = w0sq - eta0 * eta0;
-        if wsq <= 0.0 {
-            return None;
-        }
-        let w = wsq.sqrt();
+        let (w0, eta0, w) = self.oscillator(m_red)?;
         let t_c = std::f64::consts::PI / w;
         let e = (-eta0 * t_c).exp();
-        let w0 = w0sq.sqrt();
         let dmax = if eta0 > 0.0 {
             speed / w0 * (-(eta0 / w) * (w / eta0).atan()).exp()
         } else {
