@@ -30,6 +30,11 @@ pub struct BenchArgs {
     /// Folder with pack_N1000.data.gz and pack_N8000.data.gz.
     #[arg(long, default_value = "data/packings")]
     pub packings: PathBuf,
+    /// Benchmark coarse graining instead: the tensors of a ~1e5-contact snapshot and the
+    /// fields of a 1.2e4-particle snapshot on a 32³ grid, with 1 and with --threads
+    /// threads (the 1-thread run is the baseline of the ratio).
+    #[arg(long)]
+    pub cg: bool,
 }
 
 /// The benchmark's contact law (LAMMPS `gran/hooke/history 1e5 NULL 200 NULL 0.5 1`).
@@ -160,7 +165,93 @@ pub fn run_lammps(pack: &Packing, n: usize, steps: u64) -> Result<f64, String> {
     Ok(atoms * nsteps / secs)
 }
 
+/// A snapshot of the benchmark scene tiled `k` times, after a few sheared steps.
+fn cg_snapshot(args: &BenchArgs, tiles: [usize; 3]) -> Result<grainlaw_cg::Snapshot, String> {
+    let pack = packing(&args.packings, 1000)?.tiled(tiles[0], tiles[1], tiles[2]);
+    let options = Options {
+        time_step: TimeStepPolicy {
+            dt: Some(LAMMPS_DT),
+            allow_large_dt: true,
+            ..TimeStepPolicy::default()
+        },
+        ..Options::default()
+    };
+    let mut sys =
+        System::new(pack.particles, pack.cell, lammps_law(), options).map_err(|e| e.to_string())?;
+    sys.velocity_gradient = Matrix3::new(0.0, SHEAR_RATE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    sys.run(10).map_err(|e| e.to_string())?;
+    Ok(sys.snapshot())
+}
+
+/// Median wall time of `reps` calls of `f`, in seconds.
+fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[reps / 2]
+}
+
+fn run_cg(args: &BenchArgs) -> Result<(), String> {
+    use grainlaw_cg::{Fields, Kernel, Tensors};
+    let threads = args.threads.max(1);
+    let pool = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())
+    };
+    let (one, many) = (pool(1)?, pool(threads)?);
+    let big = cg_snapshot(args, [4, 4, 3])?;
+    let tensors = |p: &rayon::ThreadPool| {
+        median_time(9, || {
+            p.install(|| std::hint::black_box(Tensors::of(&big)));
+        })
+    };
+    let (t1, tn) = (tensors(&one), tensors(&many));
+    println!(
+        "tensors: {} particles, {} contacts: {:.2} ms on 1 thread, {:.2} ms on {threads} \
+         (median of 9; target 10 ms: ratio {:.2})",
+        big.positions.len(),
+        big.contacts.len(),
+        t1 * 1e3,
+        tn * 1e3,
+        tn / 1e-2
+    );
+    let small = cg_snapshot(args, [2, 2, 3])?;
+    let d = 2.0 * small.radii.iter().sum::<f64>() / small.radii.len() as f64;
+    for kernel in [
+        Kernel::Gauss { width: 0.5 * d },
+        Kernel::Lucy { width: 1.5 * d },
+    ] {
+        let time = |p: &rayon::ThreadPool| {
+            median_time(3, || {
+                p.install(|| std::hint::black_box(Fields::of(&small, kernel, [32; 3]).unwrap()));
+            })
+        };
+        let (t1, tn) = (time(&one), time(&many));
+        println!(
+            "fields {:?}: {} particles, {} contacts, 32³ grid: {:.3} s on 1 thread, {:.3} s on {} (speed-up {:.2})",
+            kernel,
+            small.positions.len(),
+            small.contacts.len(),
+            t1,
+            tn,
+            threads,
+            t1 / tn
+        );
+    }
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs) -> Result<(), String> {
+    if args.cg {
+        return run_cg(args);
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.max(1))
         .build()

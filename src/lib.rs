@@ -3,4 +3,6 @@
 //! the engine is `grainlaw-rve`, coarse graining `grainlaw-cg`.
 
 pub mod bench;
+pub mod cg;
 pub mod collide;
+pub mod output;

@@ -17,6 +17,9 @@ enum Command {
     /// Speed benchmark of the dense, frictional, polydisperse periodic shear scene,
     /// optionally against LAMMPS in the same session.
     Bench(grainlaw::bench::BenchArgs),
+    /// Coarse graining of LAMMPS/LIGGGHTS dumps: stress, fabric, coordination per
+    /// timestep into DIR/tensors.csv, and fields into DIR/fields.nc.
+    Cg(grainlaw::cg::CgArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +39,7 @@ fn main() -> ExitCode {
                 Ok(())
             }),
         Command::Bench(args) => grainlaw::bench::run(&args),
+        Command::Cg(args) => grainlaw::cg::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -58,3 +58,99 @@ fn collide_table_and_clear_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("youngs"), "{err}");
 }
+
+/// `grainlaw cg` on the LAMMPS dumps writes tensors.csv with the documented columns
+/// (one row per timestep) and fields.nc with dimensions (time, x, y, z) and units.
+/// The CSV's contact stress equals the library's (same code path; the physics is in
+/// tests/coarse_graining.rs).
+#[test]
+fn cg_writes_tensors_and_fields() {
+    let dir = std::env::temp_dir().join(format!("grainlaw_cli_cg_{}", std::process::id()));
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data/lammps/cg");
+    let out = grainlaw(&[
+        "cg",
+        "--atoms",
+        &format!("{data}/atoms_frictional.dump.gz"),
+        "--contacts",
+        &format!("{data}/pairs_frictional.dump.gz"),
+        "--out",
+        dir.to_str().unwrap(),
+        "--field",
+        "lucy:3",
+        "--grid",
+        "4,4,4",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("tensors.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut expected = vec!["timestep", "time"];
+    let comps = ["xx", "yy", "zz", "yz", "xz", "xy"];
+    let names: Vec<String> = ["stress", "stress_contact", "stress_kinetic"]
+        .iter()
+        .flat_map(|p| comps.iter().map(move |c| format!("{p}_{c}")))
+        .collect();
+    expected.extend(names.iter().map(String::as_str));
+    expected.extend(["p", "q", "phi", "coordination", "coordination_corrected"]);
+    let fabric: Vec<String> = comps.iter().map(|c| format!("fabric_{c}")).collect();
+    expected.extend(fabric.iter().map(String::as_str));
+    expected.push("anisotropy");
+    assert_eq!(&header[..expected.len()], &expected[..]);
+    assert_eq!(lines.count(), 3, "steps 0, 500, 1000");
+    let nc = std::process::Command::new("ncdump")
+        .args(["-h", dir.join("fields.nc").to_str().unwrap()])
+        .output();
+    if let Ok(nc) = nc {
+        let h = String::from_utf8_lossy(&nc.stdout);
+        assert!(h.contains("density(time, x, y, z)"), "{h}");
+        assert!(h.contains("stress_contact_xy:units = \"Pa\""), "{h}");
+        assert!(h.contains("kernel = \"lucy\""), "{h}");
+    }
+    assert!(dir.join("fields.nc").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Unknown column roles and bad kernels are refused with the flag and the valid values,
+/// before anything is written.
+#[test]
+fn cg_refuses_bad_columns_and_kernels() {
+    let dir = std::env::temp_dir().join(format!("grainlaw_cli_cg_bad_{}", std::process::id()));
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data/lammps/cg");
+    let atoms = format!("{data}/atoms_frictional.dump.gz");
+    let pairs = format!("{data}/pairs_frictional.dump.gz");
+    let base = [
+        "cg",
+        "--atoms",
+        &atoms,
+        "--contacts",
+        &pairs,
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        grainlaw(&args)
+    };
+    let out = run(&["--contact-columns", "id1,id2,fx,fy,fz,torque"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("torque") && err.contains("valid"), "{err}");
+    let out = run(&["--contact-columns", "id1,id2,fx,fy,fz"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("8 columns") && err.contains("5 roles"),
+        "{err}"
+    );
+    let out = run(&["--field", "gauss:-1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("width") && err.contains("> 0"), "{err}");
+    assert!(
+        !dir.join("tensors.csv").exists(),
+        "nothing is written on error"
+    );
+}

@@ -1,8 +1,14 @@
 //! grainlaw-cg: coarse graining of particle snapshots into continuum quantities.
 //!
 //! It defines [`Snapshot`], the exchange type: the DEM engine emits it, and readers of
-//! other codes' dumps produce it. It knows nothing of any engine.
+//! other codes' dumps ([`lammps`]) produce it. It knows nothing of any engine.
 
+pub mod fields;
+pub mod invariants;
+pub mod lammps;
 mod snapshot;
+pub mod tensors;
 
+pub use fields::{Fields, Kernel};
 pub use snapshot::{Contact, Snapshot};
+pub use tensors::Tensors;

@@ -15,7 +15,9 @@ pub struct Contact {
 /// Particles and contacts at one instant in a periodic cell.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Snapshot {
-    pub time: f64,
+    /// Simulated time, where the source knows it (LAMMPS dumps carry it only with
+    /// `dump_modify time yes`).
+    pub time: Option<f64>,
     pub timestep: u64,
     /// Cell vectors as columns.
     pub cell: Matrix3<f64>,

@@ -534,7 +534,7 @@ impl<L: ContactLaw> System<L> {
             })
         });
         Snapshot {
-            time: self.time,
+            time: Some(self.time),
             timestep: self.counters.steps,
             cell: *self.cell.matrix(),
             positions: p.x.clone(),
