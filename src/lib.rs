@@ -5,4 +5,12 @@
 pub mod bench;
 pub mod cg;
 pub mod collide;
+pub mod control;
+pub mod element;
+pub mod generate;
 pub mod output;
+pub mod plot;
+pub mod run;
+pub mod scene;
+pub mod series;
+pub mod vtk;

@@ -20,6 +20,9 @@ enum Command {
     /// Coarse graining of LAMMPS/LIGGGHTS dumps: stress, fabric, coordination per
     /// timestep into DIR/tensors.csv, and fields into DIR/fields.nc.
     Cg(grainlaw::cg::CgArgs),
+    /// An element test from a scene file: preparation, load path, series, summary,
+    /// VTK and plot in DIR.
+    Run(grainlaw::run::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +43,7 @@ fn main() -> ExitCode {
             }),
         Command::Bench(args) => grainlaw::bench::run(&args),
         Command::Cg(args) => grainlaw::cg::run(&args),
+        Command::Run(args) => grainlaw::run::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

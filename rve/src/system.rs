@@ -85,6 +85,9 @@ pub struct System<L: ContactLaw> {
     law: L,
     /// Imposed velocity gradient.
     pub velocity_gradient: Matrix3<f64>,
+    /// Deformation gradient since the start, `Π exp(L dt)`; basis reductions of the
+    /// cell do not change it.
+    deformation: Matrix3<f64>,
     dt: f64,
     contact_time: f64,
     pub time: f64,
@@ -139,6 +142,7 @@ impl<L: ContactLaw> System<L> {
             cell,
             law,
             velocity_gradient: Matrix3::zeros(),
+            deformation: Matrix3::identity(),
             dt,
             contact_time,
             time: 0.0,
@@ -179,6 +183,63 @@ impl<L: ContactLaw> System<L> {
 
     pub fn law(&self) -> &L {
         &self.law
+    }
+
+    /// The law, to change a parameter between stages (e.g. friction after a
+    /// frictionless preparation). The time step is not re-chosen: a change that
+    /// shortens the contact duration needs a new system.
+    pub fn law_mut(&mut self) -> &mut L {
+        &mut self.law
+    }
+
+    /// Deformation gradient `F` of the cell since the start (`H = F H_0` up to a change
+    /// of basis).
+    pub fn deformation(&self) -> &Matrix3<f64> {
+        &self.deformation
+    }
+
+    /// Contact and kinetic parts of the stress, `−(1/V) Σ_c l ⊗ f` (whole, not
+    /// symmetrised) and `−(1/V) Σ_p m v' ⊗ v'`, from the forces of the last evaluation
+    /// — the same sums as `grainlaw_cg::Tensors` of [`System::snapshot`], without
+    /// building one.
+    pub fn stress_parts(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+        let images = image_vectors(&self.cell);
+        let p = &self.particles;
+        let chunk = 4096;
+        let contact = self
+            .pairs
+            .par_chunks(chunk)
+            .zip(self.pair_force.par_chunks(chunk))
+            .map(|(pairs, forces)| {
+                let mut acc = Matrix3::zeros();
+                for (pair, f) in pairs.iter().zip(forces) {
+                    if f.force != Vector3::zeros() {
+                        let r = p.x[pair.i as usize]
+                            - p.x[pair.j as usize]
+                            - images[pair.shift as usize];
+                        acc -= r * f.force.transpose();
+                    }
+                }
+                acc
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(Matrix3::zeros(), |a, b| a + b);
+        let mut kinetic = Matrix3::zeros();
+        for (v, im) in p.v.iter().zip(&p.inv_mass) {
+            kinetic -= v * v.transpose() / *im;
+        }
+        let v = self.cell.volume();
+        (contact / v, kinetic / v)
+    }
+
+    /// Power of the contact forces and torques on the fluctuation motion,
+    /// `Σ_p F_p·v'_p + T_p·ω_p`, at the current (full-step) velocities.
+    pub fn fluctuation_power(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .map(|k| p.force[k].dot(&p.v[k]) + p.torque[k].dot(&p.w[k]))
+            .sum()
     }
 
     pub fn pairs(&self) -> &[Pair<L::History>] {
@@ -233,6 +294,7 @@ impl<L: ContactLaw> System<L> {
                 }
             });
             self.cell.deform(&a);
+            self.deformation = a * self.deformation;
         }
 
         // 3.

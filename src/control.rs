@@ -1,0 +1,308 @@
+//! Mixed stress/strain control of the periodic cell (as YADE's Peri3dController): each
+//! of the six independent components of the (upper-triangular) velocity gradient is
+//! either prescribed or set by a servo that drives the matching stress component to a
+//! target. The servo reads the same stress that the series reports.
+
+use crate::scene::{Component, Direction, Path, Stage};
+use nalgebra::{Matrix3, SymmetricEigen};
+
+/// The six slots (row, column) of the velocity gradient: xx yy zz yz xz xy.
+pub const SLOTS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
+
+/// Resolved control of one slot: a rate in 1/time, or a stress target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Ctl {
+    Rate(f64),
+    Stress(f64),
+}
+
+/// Eulerian logarithmic (Hencky) strain of the cell, `½ ln(F Fᵀ)`, compression negative.
+pub fn log_strain(f: &Matrix3<f64>) -> Matrix3<f64> {
+    let e = SymmetricEigen::new(f * f.transpose());
+    let mut out = Matrix3::zeros();
+    for k in 0..3 {
+        let v = e.eigenvectors.column(k);
+        out += v * v.transpose() * (0.5 * e.eigenvalues[k].max(f64::MIN_POSITIVE).ln());
+    }
+    out
+}
+
+/// The controls of a stage and the slot whose integrated rate is its driving strain.
+pub struct StageControl {
+    pub slots: [Ctl; 6],
+    pub drive: Option<usize>,
+}
+
+/// Turns a stage into per-slot controls. `rate` is the stage's rate in 1/time, `p` the
+/// mean stress at the stage start (the default lateral stress).
+pub fn stage_control(stage: &Stage, rate: f64, p: f64, t_c: f64) -> StageControl {
+    let s = match stage.direction {
+        Direction::Loading => 1.0,
+        Direction::Unloading => -1.0,
+    };
+    let zero = Ctl::Rate(0.0);
+    let lateral = -stage.lateral_stress.unwrap_or(p);
+    let (slots, drive) = match stage.path {
+        Path::Isotropic => (
+            [Ctl::Rate(-s * rate); 3]
+                .into_iter()
+                .chain([zero; 3])
+                .collect(),
+            Some(2),
+        ),
+        Path::Oedometric => (
+            vec![zero, zero, Ctl::Rate(-s * rate), zero, zero, zero],
+            Some(2),
+        ),
+        Path::Triaxial => (
+            vec![
+                Ctl::Stress(lateral),
+                Ctl::Stress(lateral),
+                Ctl::Rate(-s * rate),
+                zero,
+                zero,
+                zero,
+            ],
+            Some(2),
+        ),
+        Path::SimpleShear => {
+            let normal = match stage.lateral_stress {
+                Some(sn) => Ctl::Stress(-sn),
+                None => zero,
+            };
+            (
+                vec![zero, normal, zero, zero, zero, Ctl::Rate(s * rate)],
+                Some(5),
+            )
+        }
+        Path::PureShear => (
+            vec![
+                Ctl::Rate(s * rate),
+                Ctl::Rate(-s * rate),
+                zero,
+                zero,
+                zero,
+                zero,
+            ],
+            Some(0),
+        ),
+        Path::ConstantVolume => (
+            vec![
+                Ctl::Rate(0.5 * s * rate),
+                Ctl::Rate(0.5 * s * rate),
+                Ctl::Rate(-s * rate),
+                zero,
+                zero,
+                zero,
+            ],
+            Some(2),
+        ),
+        Path::Custom => {
+            let c = &stage.control;
+            let given = [c.xx, c.yy, c.zz, c.yz, c.xz, c.xy];
+            let slots: Vec<Ctl> = given
+                .iter()
+                .map(|g| match g {
+                    Some(Component::Rate(r)) => Ctl::Rate(r / t_c),
+                    Some(Component::Stress(x)) => Ctl::Stress(*x),
+                    None => zero,
+                })
+                .collect();
+            let drive = (0..6)
+                .filter(|&k| matches!(slots[k], Ctl::Rate(r) if r != 0.0))
+                .max_by(|&a, &b| {
+                    let r = |k: usize| match slots[k] {
+                        Ctl::Rate(r) => r.abs(),
+                        Ctl::Stress(_) => 0.0,
+                    };
+                    r(a).total_cmp(&r(b))
+                });
+            (slots, drive)
+        }
+    };
+    StageControl {
+        slots: slots.try_into().expect("six slots"),
+        drive,
+    }
+}
+
+/// An end condition: `QUANTITY OP VALUE` with QUANTITY one of p, q, phi, q/p,
+/// coordination and OP one of >=, <=, >, <.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Condition {
+    pub quantity: String,
+    pub op: String,
+    pub value: f64,
+}
+
+impl Condition {
+    pub const QUANTITIES: [&'static str; 5] = ["p", "q", "phi", "q/p", "coordination"];
+
+    pub fn parse(text: &str) -> Result<Condition, String> {
+        let ops = [">=", "<=", ">", "<"];
+        let (at, op) = ops
+            .iter()
+            .filter_map(|op| text.find(op).map(|i| (i, *op)))
+            .min_by_key(|(i, op)| (*i, std::cmp::Reverse(op.len())))
+            .ok_or_else(|| format!("`{text}`: expected QUANTITY >= VALUE (or <=, >, <)"))?;
+        let quantity = text[..at].trim().to_string();
+        let value_text = text[at + op.len()..].trim();
+        if !Self::QUANTITIES.contains(&quantity.as_str()) {
+            return Err(format!(
+                "`{text}`: unknown quantity `{quantity}`; valid: {}",
+                Self::QUANTITIES.join(", ")
+            ));
+        }
+        let value: f64 = value_text
+            .parse()
+            .map_err(|_| format!("`{text}`: `{value_text}` is not a number"))?;
+        Ok(Condition {
+            quantity,
+            op: op.to_string(),
+            value,
+        })
+    }
+
+    pub fn holds(&self, p: f64, q: f64, phi: f64, coordination: f64) -> bool {
+        let x = match self.quantity.as_str() {
+            "p" => p,
+            "q" => q,
+            "phi" => phi,
+            "q/p" => {
+                if p > 0.0 {
+                    q / p
+                } else {
+                    0.0
+                }
+            }
+            _ => coordination,
+        };
+        match self.op.as_str() {
+            ">=" => x >= self.value,
+            "<=" => x <= self.value,
+            ">" => x > self.value,
+            _ => x < self.value,
+        }
+    }
+}
+
+/// The servo of the stress-controlled slots: proportional–integral on the stress
+/// error `e = σ_c − σ*_c`,
+///
+/// `L_c = −(1/M_c) [e/τ + ∫e dt/(6τ²)]`, clamped to `±rate_max`,
+///
+/// with `M_c = dσ_c/dε_c` the modulus of the slot. With the right modulus the error
+/// obeys `ë + ė/τ + e/(6τ²) = 0`: overdamped (no overshoot), and the integral removes the
+/// lag a proportional servo keeps under a steady load (e.g. the lateral stress of a
+/// triaxial test while the axial strain runs). `M_c` adapts to the measured response
+/// Δσ/Δε over windows of 20 steps (geometric smoothing, within [M_min, M_max]); the
+/// integral is frozen while the rate is clamped (no wind-up).
+pub struct Servo {
+    pub modulus: [f64; 6],
+    pub tau: f64,
+    pub rate_max: f64,
+    dt: f64,
+    integral: [f64; 6],
+    m_min: f64,
+    m_max: f64,
+    window: u32,
+    count: u32,
+    at_window: Option<([f64; 6], [f64; 6])>,
+}
+
+impl Servo {
+    pub fn new(modulus: f64, tau: f64, rate_max: f64, dt: f64, m_min: f64, m_max: f64) -> Servo {
+        Servo {
+            modulus: [modulus.clamp(m_min, m_max); 6],
+            tau,
+            rate_max,
+            dt,
+            integral: [0.0; 6],
+            m_min,
+            m_max,
+            window: 20,
+            count: 0,
+            at_window: None,
+        }
+    }
+
+    /// The velocity gradient for the controls, given the symmetric stress and the
+    /// integrated rate of each slot (`∫ L_c dt`).
+    pub fn velocity_gradient(
+        &mut self,
+        slots: &[Ctl; 6],
+        stress: &Matrix3<f64>,
+        integrated: &[f64; 6],
+    ) -> Matrix3<f64> {
+        let sigma: [f64; 6] = std::array::from_fn(|k| stress[SLOTS[k]]);
+        self.count += 1;
+        if self.count >= self.window {
+            self.count = 0;
+            if let Some((s0, e0)) = self.at_window {
+                for k in 0..6 {
+                    let de = integrated[k] - e0[k];
+                    let ds = sigma[k] - s0[k];
+                    if matches!(slots[k], Ctl::Stress(_)) && de.abs() > 1e-9 {
+                        let measured = ds / de;
+                        if measured > 0.0 {
+                            let m = (self.modulus[k].powf(0.7) * measured.powf(0.3))
+                                .clamp(self.m_min, self.m_max);
+                            self.modulus[k] = m;
+                        }
+                    }
+                }
+            }
+            self.at_window = Some((sigma, *integrated));
+        }
+        let mut l = Matrix3::zeros();
+        for (k, c) in slots.iter().enumerate() {
+            l[SLOTS[k]] = match *c {
+                Ctl::Rate(r) => r,
+                Ctl::Stress(target) => {
+                    let e = sigma[k] - target;
+                    let tau = self.tau;
+                    let raw = -(e / tau + self.integral[k] / (6.0 * tau * tau)) / self.modulus[k];
+                    let clamped = raw.clamp(-self.rate_max, self.rate_max);
+                    if clamped == raw {
+                        self.integral[k] += e * self.dt;
+                    }
+                    clamped
+                }
+            };
+        }
+        l
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conditions_parse_and_hold() {
+        let c = Condition::parse("q/p >= 0.5").unwrap();
+        assert_eq!(
+            (c.quantity.as_str(), c.op.as_str(), c.value),
+            ("q/p", ">=", 0.5)
+        );
+        assert!(c.holds(100.0, 60.0, 0.6, 5.0));
+        assert!(!Condition::parse("phi < 0.6")
+            .unwrap()
+            .holds(1.0, 0.0, 0.61, 0.0));
+        assert!(Condition::parse("pressure > 3")
+            .unwrap_err()
+            .contains("valid: p, q"));
+        assert!(Condition::parse("p >> 3").is_err());
+    }
+
+    #[test]
+    fn log_strain_of_a_stretch_and_a_shear() {
+        let f = Matrix3::from_diagonal(&nalgebra::Vector3::new(0.9, 1.0, 1.2));
+        let e = log_strain(&f);
+        assert!((e[(0, 0)] - 0.9f64.ln()).abs() < 1e-14);
+        assert!((e[(2, 2)] - 1.2f64.ln()).abs() < 1e-14);
+        // Simple shear γ: ε_xy = asinh(γ/2)/... the trace of the Hencky strain is ln det F = 0.
+        let g = Matrix3::new(1.0, 0.7, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        assert!(log_strain(&g).trace().abs() < 1e-14);
+    }
+}

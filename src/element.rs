@@ -1,0 +1,534 @@
+//! The element-test driver: preparation and stages of a scene on one RVE, with mixed
+//! control and energy bookkeeping, recording the series rows.
+
+use crate::control::{log_strain, stage_control, Condition, Ctl, Servo, SLOTS};
+use crate::generate::random_packing;
+use crate::scene::{NormalModel, Scene, Stage};
+use grainlaw_cg::invariants::{deviatoric_magnitude, mean_stress, sym};
+use grainlaw_cg::Tensors;
+use grainlaw_rve::contact::{
+    Composite, ContactLaw, CoulombSpring, Frictionless, Hertz, LinearSpringDashpot, NormalLaw,
+};
+use grainlaw_rve::packing::Packing;
+use grainlaw_rve::{Options, System};
+use nalgebra::Matrix3;
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Inertial number above which a test is not quasi-static.
+pub const QUASI_STATIC_INERTIAL_NUMBER: f64 = 1e-3;
+
+/// Laws whose friction can change between stages.
+pub trait Friction: ContactLaw {
+    fn set_friction(&mut self, mu_static: f64, mu_dynamic: f64);
+}
+
+impl<N: NormalLaw> Friction for Composite<N, CoulombSpring> {
+    fn set_friction(&mut self, mu_static: f64, mu_dynamic: f64) {
+        self.tangential.mu_static = mu_static;
+        self.tangential.mu_dynamic = mu_dynamic;
+    }
+}
+
+/// A frictionless kernel is chosen only when no stage asks for friction.
+impl<N: NormalLaw> Friction for Composite<N, Frictionless> {
+    fn set_friction(&mut self, _: f64, _: f64) {}
+}
+
+/// The mean pair of the scene: (reduced mass, effective radius).
+pub fn mean_pair(scene: &Scene) -> (f64, f64) {
+    let r = scene.particles.radius;
+    let m = scene.particles.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    (0.5 * m, 0.5 * r)
+}
+
+/// The linear normal law of the scene. With `stiffness` the dashpot is LAMMPS' per-mass
+/// form, so every pair has the restitution `e`; with `contact_time` it is MercuryDPM's
+/// constant dashpot for the mean pair.
+pub fn linear_law(scene: &Scene) -> LinearSpringDashpot {
+    let c = &scene.contact;
+    let (m_red, _) = mean_pair(scene);
+    match c.contact_time {
+        Some(t_c) => LinearSpringDashpot::from_contact_time(t_c, c.restitution, m_red),
+        None => {
+            let w0 = (c.stiffness / m_red).sqrt();
+            let l = -c.restitution.ln();
+            let eta0 = l * w0 / (std::f64::consts::PI.powi(2) + l * l).sqrt();
+            LinearSpringDashpot {
+                k: c.stiffness,
+                gamma: 0.0,
+                gamma_per_mass: 2.0 * eta0,
+            }
+        }
+    }
+}
+
+/// Normal stiffness scale of the scene (Hertz: tangent at δ = 1 % of the mean radius).
+pub fn stiffness_scale(scene: &Scene) -> f64 {
+    match scene.contact.normal {
+        NormalModel::Linear => linear_law(scene).k,
+        NormalModel::Hertz => {
+            let h = Hertz::new(
+                scene.contact.youngs,
+                scene.contact.poisson,
+                scene.contact.restitution,
+            );
+            let (_, r_eff) = mean_pair(scene);
+            2.0 * h.e_star * (r_eff * 0.01 * scene.particles.radius).sqrt()
+        }
+    }
+}
+
+fn coulomb(scene: &Scene, normal_damping_per_mass: f64, mu: f64) -> CoulombSpring {
+    let c = &scene.contact;
+    CoulombSpring {
+        k: c.tangential_stiffness_ratio * stiffness_scale(scene),
+        gamma: 0.0,
+        gamma_per_mass: c.tangential_damping_ratio * normal_damping_per_mass,
+        mu_static: mu,
+        mu_dynamic: mu,
+    }
+}
+
+/// One reported state.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub stage: usize,
+    pub step: u64,
+    pub time: f64,
+    pub strain: Matrix3<f64>,
+    pub tensors: Tensors,
+    /// The servo's stress at this row (symmetric), for the check that it is the reported one.
+    pub servo_stress: Matrix3<f64>,
+    pub kinetic_energy: f64,
+    pub elastic_energy: f64,
+    pub dissipated_energy: f64,
+    pub input_work: f64,
+    pub inertial_number: f64,
+}
+
+/// How a stage ended.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageReport {
+    pub name: String,
+    pub steps: u64,
+    pub end: String,
+    pub max_inertial_number: f64,
+}
+
+/// Progress: (stage label, fraction done or None, driving strain).
+pub type ProgressFn<'a> = dyn FnMut(&str, Option<f64>, f64) + 'a;
+
+pub struct Experiment<L: Friction> {
+    pub sys: System<L>,
+    pub scene: Scene,
+    mean_diameter: f64,
+    stress_contact: Matrix3<f64>,
+    stress_kinetic: Matrix3<f64>,
+    fluctuation_power: f64,
+    input_work: f64,
+    contact_work: f64,
+    elastic_reference: f64,
+    integrated: [f64; 6],
+    pub rows: Vec<Row>,
+    pub warnings: Vec<String>,
+    pub stages: Vec<StageReport>,
+    pub stop: Arc<AtomicBool>,
+}
+
+/// Runs `f` with the scene's law, monomorphised: the frictionless kernel when no part
+/// of the scene has friction.
+pub fn with_law<R>(scene: &Scene, f: impl LawVisitor<Output = R>) -> R {
+    let frictional = scene.max_friction() > 0.0;
+    let mu = scene.preparation.friction;
+    match scene.contact.normal {
+        NormalModel::Linear => {
+            let n = linear_law(scene);
+            if frictional {
+                f.visit(Composite::with_friction(
+                    n,
+                    coulomb(scene, n.gamma_per_mass, mu),
+                ))
+            } else {
+                f.visit(Composite::normal_only(n))
+            }
+        }
+        NormalModel::Hertz => {
+            let c = &scene.contact;
+            let n = Hertz::new(c.youngs, c.poisson, c.restitution);
+            if frictional {
+                f.visit(Composite::with_friction(n, coulomb(scene, 0.0, mu)))
+            } else {
+                f.visit(Composite::normal_only(n))
+            }
+        }
+    }
+}
+
+/// What runs on a monomorphised law.
+pub trait LawVisitor {
+    type Output;
+    fn visit<L: Friction>(self, law: L) -> Self::Output;
+}
+
+impl<L: Friction> Experiment<L> {
+    /// The initial packing (random, or the saved state) in a system with the
+    /// preparation's friction.
+    pub fn new(scene: &Scene, law: L, stop: Arc<AtomicBool>) -> Result<Self, String> {
+        let pack = match &scene.preparation.load {
+            Some(path) => Packing::read_lammps_data(path)
+                .map_err(|e| format!("preparation.load = {}: {e}", path.display()))?,
+            None => random_packing(
+                &scene.particles,
+                scene.preparation.initial_volume_fraction,
+                scene.seed,
+            )?,
+        };
+        let n = pack.particles.len() as f64;
+        let mean_diameter = 2.0 * pack.particles.radius.iter().sum::<f64>() / n;
+        let sys = System::new(pack.particles, pack.cell, law, Options::default())
+            .map_err(|e| e.to_string())?;
+        let mut e = Experiment {
+            sys,
+            scene: scene.clone(),
+            mean_diameter,
+            stress_contact: Matrix3::zeros(),
+            stress_kinetic: Matrix3::zeros(),
+            fluctuation_power: 0.0,
+            input_work: 0.0,
+            contact_work: 0.0,
+            elastic_reference: 0.0,
+            integrated: [0.0; 6],
+            rows: Vec::new(),
+            warnings: Vec::new(),
+            stages: Vec::new(),
+            stop,
+        };
+        e.refresh();
+        Ok(e)
+    }
+
+    fn refresh(&mut self) {
+        let (c, k) = self.sys.stress_parts();
+        self.stress_contact = c;
+        self.stress_kinetic = k;
+        self.fluctuation_power = self.sys.fluctuation_power();
+    }
+
+    /// The stress the servo controls and the series reports (symmetric, contact +
+    /// kinetic).
+    pub fn stress(&self) -> Matrix3<f64> {
+        sym(&(self.stress_contact + self.stress_kinetic))
+    }
+
+    pub fn t_c(&self) -> f64 {
+        self.sys.contact_time()
+    }
+
+    /// Powers with velocity gradient `l` at the current state: input `V tr(L σ)` and
+    /// contact `Σ F·v' + T·ω + Σ_c f·(L l_c)`.
+    fn powers(&self, l: &Matrix3<f64>) -> (f64, f64) {
+        let v = self.sys.cell().volume();
+        let tr = |s: &Matrix3<f64>| (l * s).trace();
+        let input = v * tr(&(self.stress_contact + self.stress_kinetic));
+        let contact = self.fluctuation_power - v * tr(&self.stress_contact);
+        (input, contact)
+    }
+
+    /// One step under the controls; returns the velocity gradient used.
+    fn advance(&mut self, slots: &[Ctl; 6], servo: &mut Servo) -> Result<Matrix3<f64>, String> {
+        let sigma = self.stress();
+        let l = servo.velocity_gradient(slots, &sigma, &self.integrated);
+        let (in0, c0) = self.powers(&l);
+        self.sys.velocity_gradient = l;
+        self.sys.step().map_err(|e| e.to_string())?;
+        self.refresh();
+        let (in1, c1) = self.powers(&l);
+        let dt = self.sys.dt();
+        self.input_work += 0.5 * (in0 + in1) * dt;
+        self.contact_work += 0.5 * (c0 + c1) * dt;
+        for (k, &(r, c)) in SLOTS.iter().enumerate() {
+            self.integrated[k] += l[(r, c)] * dt;
+        }
+        Ok(l)
+    }
+
+    /// A servo for this state: the initial modulus is the affine estimate
+    /// `k φ C / (6π r)` (contact_laws.md) with C at least 4, adapted within a factor 10
+    /// either way; τ is four wave-crossing times of the cell (at least 100 steps).
+    fn servo(&self, rate_max: f64) -> Servo {
+        let k = stiffness_scale(&self.scene);
+        let phi = self.sys.volume_fraction();
+        let c = (2.0 * self.sys.contact_count() as f64 / self.sys.particles.len() as f64).max(4.0);
+        let m0 = k * phi * c / (6.0 * std::f64::consts::PI * 0.5 * self.mean_diameter);
+        let rho = self.scene.particles.density * phi;
+        let side = self.sys.cell().volume().cbrt();
+        let wave = side / (m0 / rho).sqrt();
+        let tau = (4.0 * wave).max(100.0 * self.sys.dt());
+        Servo::new(m0, tau, rate_max, self.sys.dt(), 0.1 * m0, 10.0 * m0)
+    }
+
+    fn record(&mut self, stage: usize) {
+        let snapshot = self.sys.snapshot();
+        let tensors = Tensors::of(&snapshot);
+        let elastic = self.sys.elastic_energy();
+        let l = self.sys.velocity_gradient;
+        let d = sym(&l).norm();
+        let p = tensors.p.max(f64::MIN_POSITIVE);
+        let inertial = d * self.mean_diameter / (p / self.scene.particles.density).sqrt();
+        self.rows.push(Row {
+            stage,
+            step: self.sys.counters.steps,
+            time: self.sys.time,
+            strain: log_strain(self.sys.deformation()),
+            servo_stress: self.stress(),
+            kinetic_energy: self.sys.kinetic_energy(),
+            elastic_energy: elastic,
+            dissipated_energy: -self.contact_work - (elastic - self.elastic_reference),
+            input_work: self.input_work,
+            inertial_number: inertial,
+            tensors,
+        });
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    /// Isotropic compression to the target pressure (servo) or volume fraction (fixed
+    /// rate), then relaxation to static equilibrium: kinetic/elastic energy below the
+    /// criterion and p within tolerance of its target. Background damping, if set,
+    /// acts only here.
+    pub fn prepare(&mut self, progress: &mut ProgressFn) -> Result<(), String> {
+        let prep = self.scene.preparation.clone();
+        let t_c = self.t_c();
+        let rate = prep.rate / t_c;
+        let mut servo = self.servo(rate);
+        let damping = (-prep.background_damping / t_c * self.sys.dt()).exp();
+        let max_steps = (prep.max_time * t_c / self.sys.dt()) as u64;
+        let mut compressing = true;
+        let mut steps = 0u64;
+        let phi0 = self.sys.volume_fraction();
+        loop {
+            let slots = match (prep.pressure, compressing) {
+                (Some(p), _) => [
+                    Ctl::Stress(-p),
+                    Ctl::Stress(-p),
+                    Ctl::Stress(-p),
+                    Ctl::Rate(0.0),
+                    Ctl::Rate(0.0),
+                    Ctl::Rate(0.0),
+                ],
+                (None, true) => [
+                    Ctl::Rate(-rate),
+                    Ctl::Rate(-rate),
+                    Ctl::Rate(-rate),
+                    Ctl::Rate(0.0),
+                    Ctl::Rate(0.0),
+                    Ctl::Rate(0.0),
+                ],
+                (None, false) => [Ctl::Rate(0.0); 6],
+            };
+            self.advance(&slots, &mut servo)?;
+            if damping < 1.0 {
+                for v in self.sys.particles.v.iter_mut() {
+                    *v *= damping;
+                }
+                for w in self.sys.particles.w.iter_mut() {
+                    *w *= damping;
+                }
+            }
+            steps += 1;
+            if steps % 100 != 0 {
+                continue;
+            }
+            let phi = self.sys.volume_fraction();
+            let p = mean_stress(&self.stress());
+            if let (None, Some(target)) = (prep.pressure, prep.volume_fraction) {
+                if compressing && phi >= target {
+                    compressing = false;
+                }
+            }
+            let elastic = self.sys.elastic_energy();
+            let ratio = if elastic > 0.0 {
+                self.sys.kinetic_energy() / elastic
+            } else {
+                f64::INFINITY
+            };
+            let fraction = match (prep.pressure, prep.volume_fraction) {
+                (Some(target), _) => (p / target).clamp(0.0, 1.0),
+                (_, Some(target)) => ((phi - phi0) / (target - phi0)).clamp(0.0, 1.0),
+                _ => 0.0,
+            };
+            progress("preparation", Some(fraction), phi);
+            let pressure_ok = match prep.pressure {
+                Some(target) => (p - target).abs() <= prep.pressure_tolerance * target,
+                None => !compressing,
+            };
+            if pressure_ok && ratio < prep.kinetic_ratio {
+                break;
+            }
+            if steps >= max_steps || self.stopped() {
+                self.warnings.push(format!(
+                    "preparation stopped after {steps} steps without static equilibrium \
+                     (p = {p:.4e}, kinetic/elastic = {ratio:.2e}, φ = {phi:.4})"
+                ));
+                break;
+            }
+        }
+        self.sys.law_mut().set_friction(
+            self.scene.contact.friction,
+            self.scene
+                .contact
+                .dynamic_friction
+                .unwrap_or(self.scene.contact.friction),
+        );
+        // The tests' energy bookkeeping starts here.
+        self.input_work = 0.0;
+        self.contact_work = 0.0;
+        self.elastic_reference = self.sys.elastic_energy();
+        self.stages.push(StageReport {
+            name: "preparation".into(),
+            steps,
+            end: "equilibrium".into(),
+            max_inertial_number: 0.0,
+        });
+        self.record(0);
+        Ok(())
+    }
+
+    /// The packing now, for saving and reuse.
+    pub fn packing(&self) -> Packing {
+        Packing {
+            particles: self.sys.particles.clone(),
+            cell: self.sys.cell().clone(),
+        }
+    }
+
+    pub fn run_stage(&mut self, index: usize, progress: &mut ProgressFn) -> Result<(), String> {
+        let stage: Stage = self.scene.stages[index].clone();
+        let label = if stage.name.is_empty() {
+            format!("stage {} ({:?})", index + 1, stage.path)
+        } else {
+            stage.name.clone()
+        };
+        if let Some(mu) = stage.friction {
+            self.sys.law_mut().set_friction(mu, mu);
+        }
+        let t_c = self.t_c();
+        let dt = self.sys.dt();
+        let rate = stage.rate / t_c;
+        let p0 = mean_stress(&self.stress());
+        let control = stage_control(&stage, rate, p0, t_c);
+        let mut servo = self.servo(2.0 * rate);
+        let until = stage.until.as_deref().map(Condition::parse).transpose()?;
+        self.integrated = [0.0; 6];
+        let drive_rate = control.drive.map(|k| match control.slots[k] {
+            Ctl::Rate(r) => r.abs(),
+            Ctl::Stress(_) => 0.0,
+        });
+        let legs = if stage.cycles > 0 {
+            4.0 * stage.cycles as f64
+        } else {
+            1.0
+        };
+        let expected = match (stage.strain, drive_rate, stage.time) {
+            (Some(e), Some(r), _) if r > 0.0 => Some(legs * e / (r * dt)),
+            (_, _, Some(t)) => Some(t / dt),
+            _ => None,
+        };
+        let every = expected.map_or(1000, |n| {
+            ((n / self.scene.output.rows_per_stage as f64) as u64).max(1)
+        });
+        let max_steps = expected.map_or((1e6 * t_c / dt) as u64, |n| (2.0 * n) as u64 + 1000);
+        let start_time = self.sys.time;
+        let mut sign = 1.0;
+        let mut reversals = 0u32;
+        let mut steps = 0u64;
+        let mut max_inertial: f64 = 0.0;
+        let mut slots = control.slots;
+        let end = loop {
+            self.advance(&slots, &mut servo)?;
+            steps += 1;
+            let drive_strain = control.drive.map_or(0.0, |k| self.integrated[k]);
+            let mut end = None;
+            if let (Some(a), Some(_)) = (stage.strain, control.drive) {
+                if stage.cycles == 0 {
+                    if drive_strain.abs() >= a {
+                        end = Some("strain");
+                    }
+                } else {
+                    let s0 = match control.slots[control.drive.unwrap()] {
+                        Ctl::Rate(r) => r.signum(),
+                        Ctl::Stress(_) => 1.0,
+                    };
+                    let e = drive_strain * s0;
+                    if sign > 0.0 && e >= a || sign < 0.0 && e <= -a {
+                        sign = -sign;
+                        reversals += 1;
+                        for s in slots.iter_mut() {
+                            if let Ctl::Rate(r) = s {
+                                *r = -*r;
+                            }
+                        }
+                    }
+                    if reversals == 2 * stage.cycles && sign > 0.0 && e >= 0.0 {
+                        end = Some("cycles");
+                    }
+                }
+            }
+            if let Some(t) = stage.time {
+                if self.sys.time - start_time >= t {
+                    end = Some("time");
+                }
+            }
+            if let Some(c) = &until {
+                if steps % 20 == 0 {
+                    let s = self.stress();
+                    let z = 2.0 * self.sys.contact_count() as f64 / self.sys.particles.len() as f64;
+                    if c.holds(
+                        mean_stress(&s),
+                        deviatoric_magnitude(&s),
+                        self.sys.volume_fraction(),
+                        z,
+                    ) {
+                        end = Some("until");
+                    }
+                }
+            }
+            if self.stopped() {
+                end = Some("interrupted");
+            }
+            if end.is_none() && steps >= max_steps {
+                return Err(format!(
+                    "{label}: no end after {steps} steps (strain {drive_strain:.4e}); \
+                     check the stage's strain, time and until"
+                ));
+            }
+            if steps % every == 0 || end.is_some() {
+                self.record(index + 1);
+                let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
+                max_inertial = max_inertial.max(i);
+                let fraction = expected.map(|n| (steps as f64 / n).min(1.0));
+                progress(&label, fraction, drive_strain);
+            }
+            if let Some(e) = end {
+                break e;
+            }
+        };
+        if max_inertial > QUASI_STATIC_INERTIAL_NUMBER {
+            self.warnings.push(format!(
+                "{label}: inertial number up to {max_inertial:.2e} > {QUASI_STATIC_INERTIAL_NUMBER:e}: \
+                 not quasi-static (lower the stage's rate)"
+            ));
+        }
+        self.stages.push(StageReport {
+            name: label,
+            steps,
+            end: end.to_string(),
+            max_inertial_number: max_inertial,
+        });
+        Ok(())
+    }
+}

@@ -1,0 +1,258 @@
+//! `grainlaw run SCENE.toml --out DIR`: an element test from a scene file, with a
+//! progress bar, writing the series (CSV, Parquet, NetCDF), a summary, VTK files and a
+//! plot. Ctrl-C ends the current stage at the next step and writes what was reached.
+
+use crate::element::{with_law, Experiment, Friction, LawVisitor, Row, StageReport};
+use crate::output::atomically;
+use crate::scene::Scene;
+use crate::{plot, series, vtk};
+use grainlaw_cg::invariants::{deviator, sym};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The scene (TOML; README, "Scenes").
+    pub scene: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Threads (default: the scene's `threads`, 0 = all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    grainlaw_version: &'static str,
+    scene: &'a Scene,
+    particles: usize,
+    dt: f64,
+    contact_time: f64,
+    steps: u64,
+    wall_time: f64,
+    particle_steps_per_second: f64,
+    threads: usize,
+    interrupted: bool,
+    stages: &'a [StageReport],
+    warnings: &'a [String],
+}
+
+/// The stop flag, set by Ctrl-C (one handler per process).
+fn stop_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        // Without a handler (e.g. another one is installed) Ctrl-C just kills.
+        let _ = ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::Relaxed));
+        flag
+    })
+    .clone()
+}
+
+pub fn run(args: &RunArgs) -> Result<(), String> {
+    let text = std::fs::read_to_string(&args.scene)
+        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    let threads = args.threads.unwrap_or(scene.threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let threads = pool.current_num_threads();
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("--out {}: {e}", args.out.display()))?;
+    pool.install(|| {
+        with_law(
+            &scene,
+            Runner {
+                scene: &scene,
+                out: &args.out,
+                quiet: args.quiet,
+                threads,
+            },
+        )
+    })
+}
+
+struct Runner<'a> {
+    scene: &'a Scene,
+    out: &'a Path,
+    quiet: bool,
+    threads: usize,
+}
+
+impl LawVisitor for Runner<'_> {
+    type Output = Result<(), String>;
+
+    fn visit<L: Friction>(self, law: L) -> Result<(), String> {
+        let started = Instant::now();
+        let stop = stop_flag();
+        let mut exp = Experiment::new(self.scene, law, stop.clone())?;
+        let bar = if self.quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(1000)
+        };
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>24} [{bar:30}] {percent:>3}%  strain {msg}  ETA {eta}",
+            )
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+        );
+        let mut progress = |label: &str, fraction: Option<f64>, strain: f64| {
+            bar.set_prefix(label.to_string());
+            if let Some(f) = fraction {
+                bar.set_position((f * 1000.0) as u64);
+            }
+            bar.set_message(format!("{strain:+.4e}"));
+        };
+        let vtk_dir = self.out.join("vtk");
+        let vtk_every = match self.scene.output.vtk_per_stage {
+            0 => None,
+            n => Some((self.scene.output.rows_per_stage / n).max(1)),
+        };
+        if vtk_every.is_some() {
+            std::fs::create_dir_all(&vtk_dir).map_err(|e| format!("{}: {e}", vtk_dir.display()))?;
+        }
+        exp.prepare(&mut progress)?;
+        let saved = self.out.join("prepared.data");
+        let data = exp.packing().to_lammps_data();
+        atomically(&saved, |tmp| {
+            std::fs::write(tmp, &data).map_err(|e| e.to_string())
+        })?;
+        let mut written_rows = 0;
+        let mut vtk_index = 0;
+        let result = (|| {
+            for k in 0..self.scene.stages.len() {
+                bar.reset_eta();
+                exp.run_stage(k, &mut progress)?;
+                if let Some(every) = vtk_every {
+                    let snapshot = exp.sys.snapshot();
+                    for _ in (written_rows..exp.rows.len()).step_by(every as usize) {
+                        vtk::write(&vtk_dir, vtk_index, &snapshot, &exp.sys.particles.force)?;
+                        vtk_index += 1;
+                    }
+                }
+                written_rows = exp.rows.len();
+                self.write_outputs(&exp, started, false)?;
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
+            }
+            Ok::<(), String>(())
+        })();
+        bar.finish_and_clear();
+        let interrupted = stop.load(std::sync::atomic::Ordering::Relaxed);
+        // Whatever happened, keep what was reached.
+        self.write_outputs(&exp, started, interrupted)?;
+        for w in &exp.warnings {
+            eprintln!("warning: {w}");
+        }
+        result?;
+        eprintln!(
+            "grainlaw run: {} particles, {} steps, {} rows → {}{}",
+            exp.sys.particles.len(),
+            exp.sys.counters.steps,
+            exp.rows.len(),
+            self.out.display(),
+            if interrupted { " (interrupted)" } else { "" }
+        );
+        Ok(())
+    }
+}
+
+impl Runner<'_> {
+    fn write_outputs<L: Friction>(
+        &self,
+        exp: &Experiment<L>,
+        started: Instant,
+        interrupted: bool,
+    ) -> Result<(), String> {
+        let table = series::table(&exp.rows);
+        table.write_csv(&self.out.join("series.csv"))?;
+        if self.scene.output.parquet {
+            series::write_parquet(&table, &self.out.join("series.parquet"))?;
+        }
+        let scene_toml = toml::to_string(self.scene).map_err(|e| e.to_string())?;
+        if self.scene.output.netcdf {
+            series::write_netcdf(&exp.rows, &scene_toml, &self.out.join("series.nc"))?;
+        }
+        let mut warnings = exp.warnings.clone();
+        if self.scene.output.plot && exp.rows.len() > 1 {
+            if let Err(e) = plot_series(&self.out.join("plot.png"), &exp.rows) {
+                warnings.push(e);
+            }
+        }
+        let wall = started.elapsed().as_secs_f64();
+        let n = exp.sys.particles.len();
+        let steps = exp.sys.counters.steps;
+        let summary = Summary {
+            grainlaw_version: env!("CARGO_PKG_VERSION"),
+            scene: self.scene,
+            particles: n,
+            dt: exp.sys.dt(),
+            contact_time: exp.sys.contact_time(),
+            steps,
+            wall_time: wall,
+            particle_steps_per_second: n as f64 * steps as f64 / wall.max(1e-9),
+            threads: self.threads,
+            interrupted,
+            stages: &exp.stages,
+            warnings: &warnings,
+        };
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        let path = self.out.join("summary.json");
+        atomically(&path, |tmp| {
+            std::fs::write(tmp, &json).map_err(|e| e.to_string())
+        })
+    }
+}
+
+/// Deviatoric strain `sqrt(2/3 e:e)` of the log strain: the x-axis of every path.
+pub fn deviatoric_strain(row: &Row) -> f64 {
+    let e = deviator(&sym(&row.strain));
+    (2.0 / 3.0 * e.component_mul(&e).sum()).sqrt()
+}
+
+fn plot_series(path: &Path, rows: &[Row]) -> Result<(), String> {
+    let tests: Vec<&Row> = rows.iter().filter(|r| r.stage > 0).collect();
+    let xs: Vec<f64> = tests.iter().map(|r| deviatoric_strain(r)).collect();
+    let pts = |f: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
+        tests.iter().zip(&xs).map(|(r, &x)| (x, f(r))).collect()
+    };
+    plot::panels(
+        path,
+        &[
+            plot::Panel {
+                title: "stress path",
+                x_label: "p",
+                y_label: "q",
+                curves: vec![(
+                    "q(p)",
+                    tests.iter().map(|r| (r.tensors.p, r.tensors.q)).collect(),
+                )],
+            },
+            plot::Panel {
+                title: "stress ratio",
+                x_label: "deviatoric strain",
+                y_label: "q/p",
+                curves: vec![("q/p", pts(&|r| r.tensors.stress_ratio))],
+            },
+            plot::Panel {
+                title: "fabric",
+                x_label: "deviatoric strain",
+                y_label: "signed deviatoric fabric",
+                curves: vec![("anisotropy", pts(&|r| r.tensors.anisotropy))],
+            },
+        ],
+    )
+}
