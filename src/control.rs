@@ -33,15 +33,19 @@ pub struct StageControl {
     pub drive: Option<usize>,
 }
 
-/// Turns a stage into per-slot controls. `rate` is the stage's rate in 1/time, `p` the
-/// mean stress at the stage start (the default lateral stress).
-pub fn stage_control(stage: &Stage, rate: f64, p: f64, t_c: f64) -> StageControl {
+/// Turns a stage into per-slot controls. `rate` is the stage's rate in 1/time, `stress`
+/// the stress at the stage start (its lateral mean (σ_xx + σ_yy)/2 is the default
+/// lateral stress of a triaxial stage: the lateral stress stays what it was).
+pub fn stage_control(stage: &Stage, rate: f64, stress: &Matrix3<f64>, t_c: f64) -> StageControl {
     let s = match stage.direction {
         Direction::Loading => 1.0,
         Direction::Unloading => -1.0,
     };
     let zero = Ctl::Rate(0.0);
-    let lateral = -stage.lateral_stress.unwrap_or(p);
+    let lateral = match stage.lateral_stress {
+        Some(sl) => -sl,
+        None => 0.5 * (stress[(0, 0)] + stress[(1, 1)]),
+    };
     let (slots, drive) = match stage.path {
         Path::Isotropic => (
             [Ctl::Rate(-s * rate); 3]
@@ -189,79 +193,51 @@ impl Condition {
 /// The servo of the stress-controlled slots: proportional–integral on the stress
 /// error `e = σ_c − σ*_c`,
 ///
-/// `L_c = −(1/M_c) [e/τ + ∫e dt/(6τ²)]`, clamped to `±rate_max`,
+/// `L_c = −(1/M) [e/τ + ∫e dt/(6τ²)]`, clamped to `±rate_max`,
 ///
-/// with `M_c = dσ_c/dε_c` the modulus of the slot. With the right modulus the error
-/// obeys `ë + ė/τ + e/(6τ²) = 0`: overdamped (no overshoot), and the integral removes the
-/// lag a proportional servo keeps under a steady load (e.g. the lateral stress of a
-/// triaxial test while the axial strain runs). `M_c` adapts to the measured response
-/// Δσ/Δε over windows of 20 steps (geometric smoothing, within [M_min, M_max]); the
-/// integral is frozen while the rate is clamped (no wind-up).
+/// with `M` the modulus of the current contact network. With the right modulus the
+/// error obeys `ë + ė/τ + e/(6τ²) = 0`: overdamped (no overshoot), and the integral
+/// removes the lag a proportional servo keeps under a steady load (e.g. the lateral
+/// stress of a triaxial test while the sample dilates). `M` follows the measured
+/// contact network (the driver sets it every 20 steps from the current φ and
+/// coordination, [`Servo::set_modulus`]); a modulus fitted to Δσ/Δε was tried and
+/// drifted during plastic flow, where it traded off against the integral and left a
+/// steady error of 2 %. The integral is frozen while the rate is clamped (no wind-up).
 pub struct Servo {
-    pub modulus: [f64; 6],
+    pub modulus: f64,
     pub tau: f64,
     pub rate_max: f64,
     dt: f64,
     integral: [f64; 6],
-    m_min: f64,
-    m_max: f64,
-    window: u32,
-    count: u32,
-    at_window: Option<([f64; 6], [f64; 6])>,
 }
 
 impl Servo {
-    pub fn new(modulus: f64, tau: f64, rate_max: f64, dt: f64, m_min: f64, m_max: f64) -> Servo {
+    pub fn new(modulus: f64, tau: f64, rate_max: f64, dt: f64) -> Servo {
         Servo {
-            modulus: [modulus.clamp(m_min, m_max); 6],
+            modulus,
             tau,
             rate_max,
             dt,
             integral: [0.0; 6],
-            m_min,
-            m_max,
-            window: 20,
-            count: 0,
-            at_window: None,
         }
     }
 
-    /// The velocity gradient for the controls, given the symmetric stress and the
-    /// integrated rate of each slot (`∫ L_c dt`).
-    pub fn velocity_gradient(
-        &mut self,
-        slots: &[Ctl; 6],
-        stress: &Matrix3<f64>,
-        integrated: &[f64; 6],
-    ) -> Matrix3<f64> {
-        let sigma: [f64; 6] = std::array::from_fn(|k| stress[SLOTS[k]]);
-        self.count += 1;
-        if self.count >= self.window {
-            self.count = 0;
-            if let Some((s0, e0)) = self.at_window {
-                for k in 0..6 {
-                    let de = integrated[k] - e0[k];
-                    let ds = sigma[k] - s0[k];
-                    if matches!(slots[k], Ctl::Stress(_)) && de.abs() > 1e-9 {
-                        let measured = ds / de;
-                        if measured > 0.0 {
-                            let m = (self.modulus[k].powf(0.7) * measured.powf(0.3))
-                                .clamp(self.m_min, self.m_max);
-                            self.modulus[k] = m;
-                        }
-                    }
-                }
-            }
-            self.at_window = Some((sigma, *integrated));
+    pub fn set_modulus(&mut self, m: f64) {
+        if m.is_finite() && m > 0.0 {
+            self.modulus = m;
         }
+    }
+
+    /// The velocity gradient for the controls, given the symmetric stress.
+    pub fn velocity_gradient(&mut self, slots: &[Ctl; 6], stress: &Matrix3<f64>) -> Matrix3<f64> {
         let mut l = Matrix3::zeros();
+        let tau = self.tau;
         for (k, c) in slots.iter().enumerate() {
             l[SLOTS[k]] = match *c {
                 Ctl::Rate(r) => r,
                 Ctl::Stress(target) => {
-                    let e = sigma[k] - target;
-                    let tau = self.tau;
-                    let raw = -(e / tau + self.integral[k] / (6.0 * tau * tau)) / self.modulus[k];
+                    let e = stress[SLOTS[k]] - target;
+                    let raw = -(e / tau + self.integral[k] / (6.0 * tau * tau)) / self.modulus;
                     let clamped = raw.clamp(-self.rate_max, self.rate_max);
                     if clamped == raw {
                         self.integral[k] += e * self.dt;

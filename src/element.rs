@@ -10,7 +10,7 @@ use grainlaw_rve::contact::{
     Composite, ContactLaw, CoulombSpring, Frictionless, Hertz, LinearSpringDashpot, NormalLaw,
 };
 use grainlaw_rve::packing::Packing;
-use grainlaw_rve::{Options, System};
+use grainlaw_rve::{Options, System, TimeStepPolicy};
 use nalgebra::Matrix3;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -187,8 +187,18 @@ impl<L: Friction> Experiment<L> {
         };
         let n = pack.particles.len() as f64;
         let mean_diameter = 2.0 * pack.particles.radius.iter().sum::<f64>() / n;
-        let sys = System::new(pack.particles, pack.cell, law, Options::default())
-            .map_err(|e| e.to_string())?;
+        let ts = &scene.time_step;
+        let options = Options {
+            time_step: TimeStepPolicy {
+                dt: ts.dt,
+                steps_per_contact: ts.steps_per_contact,
+                allow_large_dt: ts.allow_large_dt,
+                ..TimeStepPolicy::default()
+            },
+            ..Options::default()
+        };
+        let sys = System::new(pack.particles, pack.cell, law, options)
+            .map_err(|e| format!("time_step: {e}"))?;
         let mut e = Experiment {
             sys,
             scene: scene.clone(),
@@ -238,8 +248,11 @@ impl<L: Friction> Experiment<L> {
 
     /// One step under the controls; returns the velocity gradient used.
     fn advance(&mut self, slots: &[Ctl; 6], servo: &mut Servo) -> Result<Matrix3<f64>, String> {
+        if self.sys.counters.steps % 20 == 0 && slots.iter().any(|c| matches!(c, Ctl::Stress(_))) {
+            servo.set_modulus(self.affine_modulus());
+        }
         let sigma = self.stress();
-        let l = servo.velocity_gradient(slots, &sigma, &self.integrated);
+        let l = servo.velocity_gradient(slots, &sigma);
         let (in0, c0) = self.powers(&l);
         self.sys.velocity_gradient = l;
         self.sys.step().map_err(|e| e.to_string())?;
@@ -254,19 +267,26 @@ impl<L: Friction> Experiment<L> {
         Ok(l)
     }
 
-    /// A servo for this state: the initial modulus is the affine estimate
-    /// `k φ C / (6π r)` (contact_laws.md) with C at least 4, adapted within a factor 10
-    /// either way; τ is four wave-crossing times of the cell (at least 100 steps).
-    fn servo(&self, rate_max: f64) -> Servo {
+    /// The affine modulus `k φ C / (6π r)` of the current contact network
+    /// (contact_laws.md), with C at least 4 (a loose gas would give none).
+    fn affine_modulus(&self) -> f64 {
         let k = stiffness_scale(&self.scene);
         let phi = self.sys.volume_fraction();
         let c = (2.0 * self.sys.contact_count() as f64 / self.sys.particles.len() as f64).max(4.0);
-        let m0 = k * phi * c / (6.0 * std::f64::consts::PI * 0.5 * self.mean_diameter);
-        let rho = self.scene.particles.density * phi;
+        k * phi * c / (6.0 * std::f64::consts::PI * 0.5 * self.mean_diameter)
+    }
+
+    /// A servo for this state; τ is two wave-crossing times of the cell at the jammed
+    /// modulus (at least 50 steps), short against any stage.
+    fn servo(&self, rate_max: f64) -> Servo {
+        let m0 = self.affine_modulus();
+        let k = stiffness_scale(&self.scene);
+        let jammed = k * 0.64 * 6.0 / (6.0 * std::f64::consts::PI * 0.5 * self.mean_diameter);
+        let rho = self.scene.particles.density * 0.64;
         let side = self.sys.cell().volume().cbrt();
-        let wave = side / (m0 / rho).sqrt();
-        let tau = (4.0 * wave).max(100.0 * self.sys.dt());
-        Servo::new(m0, tau, rate_max, self.sys.dt(), 0.1 * m0, 10.0 * m0)
+        let wave = side / (jammed / rho).sqrt();
+        let tau = (0.5 * wave).max(20.0 * self.sys.dt());
+        Servo::new(m0, tau, rate_max, self.sys.dt())
     }
 
     fn record(&mut self, stage: usize) {
@@ -307,28 +327,25 @@ impl<L: Friction> Experiment<L> {
         let mut servo = self.servo(rate);
         let damping = (-prep.background_damping / t_c * self.sys.dt()).exp();
         let max_steps = (prep.max_time * t_c / self.sys.dt()) as u64;
-        let mut compressing = true;
+        // Compress (servo to p, or fixed rate to φ), then hold the volume and relax;
+        // back to compressing if relaxing moved p out of tolerance.
+        let mut holding = false;
         let mut steps = 0u64;
         let phi0 = self.sys.volume_fraction();
         loop {
-            let slots = match (prep.pressure, compressing) {
-                (Some(p), _) => [
-                    Ctl::Stress(-p),
-                    Ctl::Stress(-p),
-                    Ctl::Stress(-p),
-                    Ctl::Rate(0.0),
-                    Ctl::Rate(0.0),
-                    Ctl::Rate(0.0),
-                ],
-                (None, true) => [
-                    Ctl::Rate(-rate),
-                    Ctl::Rate(-rate),
-                    Ctl::Rate(-rate),
-                    Ctl::Rate(0.0),
-                    Ctl::Rate(0.0),
-                    Ctl::Rate(0.0),
-                ],
-                (None, false) => [Ctl::Rate(0.0); 6],
+            let slots = match (prep.pressure, holding) {
+                (_, true) => [Ctl::Rate(0.0); 6],
+                (Some(p), false) => {
+                    // Slow down near the target: jamming stiffens the packing abruptly.
+                    let e = (mean_stress(&self.stress()) - p).abs() / p;
+                    servo.rate_max = rate * e.clamp(0.02, 1.0);
+                    let c = Ctl::Stress(-p);
+                    [c, c, c, Ctl::Rate(0.0), Ctl::Rate(0.0), Ctl::Rate(0.0)]
+                }
+                (None, false) => {
+                    let c = Ctl::Rate(-rate);
+                    [c, c, c, Ctl::Rate(0.0), Ctl::Rate(0.0), Ctl::Rate(0.0)]
+                }
             };
             self.advance(&slots, &mut servo)?;
             if damping < 1.0 {
@@ -345,11 +362,6 @@ impl<L: Friction> Experiment<L> {
             }
             let phi = self.sys.volume_fraction();
             let p = mean_stress(&self.stress());
-            if let (None, Some(target)) = (prep.pressure, prep.volume_fraction) {
-                if compressing && phi >= target {
-                    compressing = false;
-                }
-            }
             let elastic = self.sys.elastic_energy();
             let ratio = if elastic > 0.0 {
                 self.sys.kinetic_energy() / elastic
@@ -362,12 +374,24 @@ impl<L: Friction> Experiment<L> {
                 _ => 0.0,
             };
             progress("preparation", Some(fraction), phi);
-            let pressure_ok = match prep.pressure {
-                Some(target) => (p - target).abs() <= prep.pressure_tolerance * target,
-                None => !compressing,
+            let on_target = match (prep.pressure, prep.volume_fraction) {
+                (Some(target), _) => (p - target).abs() <= prep.pressure_tolerance * target,
+                (_, Some(target)) => phi >= target,
+                _ => true,
             };
-            if pressure_ok && ratio < prep.kinetic_ratio {
-                break;
+            // Far off target while holding (the packing relaxed away from it): compress
+            // again rather than wait for an equilibrium that is not the wanted one.
+            let far = match prep.pressure {
+                Some(target) => (p - target).abs() > 5.0 * prep.pressure_tolerance * target,
+                None => false,
+            };
+            if !holding && on_target {
+                holding = true;
+            } else if holding && (far || ratio < prep.kinetic_ratio) {
+                if on_target {
+                    break;
+                }
+                holding = false;
             }
             if steps >= max_steps || self.stopped() {
                 self.warnings.push(format!(
@@ -419,9 +443,8 @@ impl<L: Friction> Experiment<L> {
         let t_c = self.t_c();
         let dt = self.sys.dt();
         let rate = stage.rate / t_c;
-        let p0 = mean_stress(&self.stress());
-        let control = stage_control(&stage, rate, p0, t_c);
-        let mut servo = self.servo(2.0 * rate);
+        let control = stage_control(&stage, rate, &self.stress(), t_c);
+        let mut servo = self.servo(5.0 * rate);
         let until = stage.until.as_deref().map(Condition::parse).transpose()?;
         self.integrated = [0.0; 6];
         let drive_rate = control.drive.map(|k| match control.slots[k] {

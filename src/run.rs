@@ -8,6 +8,7 @@ use crate::scene::Scene;
 use crate::{plot, series, vtk};
 use grainlaw_cg::invariants::{deviator, sym};
 use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Matrix3;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -62,20 +63,56 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let text = std::fs::read_to_string(&args.scene)
         .map_err(|e| format!("{}: {e}", args.scene.display()))?;
     let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", args.scene.display()))?;
-    let threads = args.threads.unwrap_or(scene.threads);
+    let outcome = run_scene(&scene, &args.out, args.quiet, args.threads)
+        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+    eprintln!(
+        "grainlaw run: {} particles, {} steps, {} rows → {}{}",
+        outcome.particles,
+        outcome.steps,
+        outcome.rows.len(),
+        args.out.display(),
+        if outcome.interrupted {
+            " (interrupted)"
+        } else {
+            ""
+        }
+    );
+    Ok(())
+}
+
+/// What a run leaves besides its files.
+pub struct Outcome {
+    pub rows: Vec<Row>,
+    pub stages: Vec<StageReport>,
+    pub warnings: Vec<String>,
+    pub particles: usize,
+    pub steps: u64,
+    pub dt: f64,
+    pub contact_time: f64,
+    pub interrupted: bool,
+}
+
+/// Runs a validated scene into `out` (created once the set-up has succeeded, so a
+/// scene refused at set-up writes nothing).
+pub fn run_scene(
+    scene: &Scene,
+    out: &Path,
+    quiet: bool,
+    threads: Option<usize>,
+) -> Result<Outcome, String> {
+    scene.validate()?;
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
+        .num_threads(threads.unwrap_or(scene.threads))
         .build()
         .map_err(|e| e.to_string())?;
     let threads = pool.current_num_threads();
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("--out {}: {e}", args.out.display()))?;
     pool.install(|| {
         with_law(
-            &scene,
+            scene,
             Runner {
-                scene: &scene,
-                out: &args.out,
-                quiet: args.quiet,
+                scene,
+                out,
+                quiet,
                 threads,
             },
         )
@@ -90,12 +127,14 @@ struct Runner<'a> {
 }
 
 impl LawVisitor for Runner<'_> {
-    type Output = Result<(), String>;
+    type Output = Result<Outcome, String>;
 
-    fn visit<L: Friction>(self, law: L) -> Result<(), String> {
+    fn visit<L: Friction>(self, law: L) -> Result<Outcome, String> {
         let started = Instant::now();
         let stop = stop_flag();
         let mut exp = Experiment::new(self.scene, law, stop.clone())?;
+        std::fs::create_dir_all(self.out)
+            .map_err(|e| format!("--out {}: {e}", self.out.display()))?;
         let bar = if self.quiet {
             ProgressBar::hidden()
         } else {
@@ -158,15 +197,16 @@ impl LawVisitor for Runner<'_> {
             eprintln!("warning: {w}");
         }
         result?;
-        eprintln!(
-            "grainlaw run: {} particles, {} steps, {} rows → {}{}",
-            exp.sys.particles.len(),
-            exp.sys.counters.steps,
-            exp.rows.len(),
-            self.out.display(),
-            if interrupted { " (interrupted)" } else { "" }
-        );
-        Ok(())
+        Ok(Outcome {
+            particles: exp.sys.particles.len(),
+            steps: exp.sys.counters.steps,
+            dt: exp.sys.dt(),
+            contact_time: exp.sys.contact_time(),
+            interrupted,
+            rows: exp.rows,
+            stages: exp.stages,
+            warnings: exp.warnings,
+        })
     }
 }
 
@@ -217,15 +257,20 @@ impl Runner<'_> {
     }
 }
 
-/// Deviatoric strain `sqrt(2/3 e:e)` of the log strain: the x-axis of every path.
-pub fn deviatoric_strain(row: &Row) -> f64 {
-    let e = deviator(&sym(&row.strain));
-    (2.0 / 3.0 * e.component_mul(&e).sum()).sqrt()
-}
-
 fn plot_series(path: &Path, rows: &[Row]) -> Result<(), String> {
     let tests: Vec<&Row> = rows.iter().filter(|r| r.stage > 0).collect();
-    let xs: Vec<f64> = tests.iter().map(|r| deviatoric_strain(r)).collect();
+    // Strain of the tests: from the prepared state on.
+    let prepared = rows
+        .iter()
+        .rfind(|r| r.stage == 0)
+        .map_or(Matrix3::zeros(), |r| r.strain);
+    let xs: Vec<f64> = tests
+        .iter()
+        .map(|r| {
+            let e = deviator(&sym(&(r.strain - prepared)));
+            (2.0 / 3.0 * e.component_mul(&e).sum()).sqrt()
+        })
+        .collect();
     let pts = |f: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
         tests.iter().zip(&xs).map(|(r, &x)| (x, f(r))).collect()
     };

@@ -16,6 +16,7 @@ pub struct Scene {
     pub threads: usize,
     pub particles: ParticleSpec,
     pub contact: ContactSpec,
+    pub time_step: TimeStep,
     pub preparation: Preparation,
     #[serde(rename = "stage")]
     pub stages: Vec<Stage>,
@@ -29,6 +30,7 @@ impl Default for Scene {
             threads: 0,
             particles: ParticleSpec::default(),
             contact: ContactSpec::default(),
+            time_step: TimeStep::default(),
             preparation: Preparation::default(),
             stages: vec![Stage::default()],
             output: OutputSpec::default(),
@@ -119,6 +121,27 @@ impl Default for ContactSpec {
             dynamic_friction: None,
             tangential_stiffness_ratio: 2.0 / 7.0,
             tangential_damping_ratio: 0.0,
+        }
+    }
+}
+
+/// The time step: by default t_c/50 of the lightest pair.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeStep {
+    /// An explicit step (refused above t_c/steps_per_contact unless allow_large_dt).
+    pub dt: Option<f64>,
+    pub steps_per_contact: f64,
+    /// Accept a dt down to t_c/10.
+    pub allow_large_dt: bool,
+}
+
+impl Default for TimeStep {
+    fn default() -> Self {
+        TimeStep {
+            dt: None,
+            steps_per_contact: 50.0,
+            allow_large_dt: false,
         }
     }
 }
@@ -223,7 +246,8 @@ pub struct Stage {
     pub direction: Direction,
     /// Driving strain rate, as a fraction of 1/t_c (quasi-static: I < 1e-3).
     pub rate: f64,
-    /// Triaxial: lateral stress (compression positive); default: p at the stage start.
+    /// Triaxial: lateral stress (compression positive); default: the lateral stress at
+    /// the stage start.
     /// Simple shear: optional constant normal stress σ_yy (compression positive).
     pub lateral_stress: Option<f64>,
     /// End when the driving strain of the stage reaches this (logarithmic; shear: γ).
@@ -404,6 +428,16 @@ impl Scene {
             "contact.tangential_damping_ratio",
             c.tangential_damping_ratio,
             ">= 0",
+        )?;
+        if let Some(dt) = self.time_step.dt {
+            positive("time_step.dt", dt)?;
+        }
+        check(
+            self.time_step.steps_per_contact.is_finite()
+                && self.time_step.steps_per_contact >= 10.0,
+            "time_step.steps_per_contact",
+            self.time_step.steps_per_contact,
+            ">= 10",
         )?;
         let pr = &self.preparation;
         check(

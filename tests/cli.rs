@@ -154,3 +154,76 @@ fn cg_refuses_bad_columns_and_kernels() {
         "nothing is written on error"
     );
 }
+
+/// `grainlaw run` writes the documented files: series as CSV/Parquet/NetCDF (a `time`
+/// dimension, units, the scene as an attribute), summary.json, prepared.data, VTK and
+/// the plot; every series column is documented in the README.
+#[test]
+fn run_writes_series_summary_vtk_and_plot() {
+    let dir = std::env::temp_dir().join(format!("grainlaw_cli_run_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[particles]\ncount = 150\n[preparation]\npressure = 100.0\nkinetic_ratio = 1e-3\n\
+         [[stage]]\npath = \"triaxial\"\nrate = 1e-4\nstrain = 0.005\n\
+         [output]\nrows_per_stage = 20\nvtk_per_stage = 2\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = grainlaw(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "series.csv",
+        "series.parquet",
+        "series.nc",
+        "summary.json",
+        "prepared.data",
+        "plot.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let vtk = std::fs::read_dir(out.join("vtk")).unwrap().count();
+    assert!(vtk >= 2, "{vtk} VTK files");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "scene",
+        "dt",
+        "contact_time",
+        "steps",
+        "wall_time",
+        "particle_steps_per_second",
+        "warnings",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.{key} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    for name in &header {
+        let documented = readme.contains(&format!("`{name}`"))
+            || ["strain", "stress", "fabric"]
+                .iter()
+                .any(|p| name.starts_with(p) && readme.contains(&format!("`{p}_xx … {p}_xy`")));
+        assert!(documented, "column {name} is not documented in the README");
+    }
+    if let Ok(nc) = Command::new("ncdump")
+        .args(["-h", out.join("series.nc").to_str().unwrap()])
+        .output()
+    {
+        let h = String::from_utf8_lossy(&nc.stdout);
+        assert!(h.contains("dimensions:\n\ttime = "), "{h}");
+        assert!(h.contains("stress_xx:units = \"Pa\""), "{h}");
+        assert!(h.contains(":scene = "), "{h}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -199,12 +199,14 @@ impl<L: ContactLaw> System<L> {
     }
 
     /// Contact and kinetic parts of the stress, `−(1/V) Σ_c l ⊗ f` (whole, not
-    /// symmetrised) and `−(1/V) Σ_p m v' ⊗ v'`, from the forces of the last evaluation
-    /// — the same sums as `grainlaw_cg::Tensors` of [`System::snapshot`], without
-    /// building one.
+    /// symmetrised) and `−(1/V) Σ_p m v' ⊗ v'`, over the pairs in contact now — the
+    /// same pairs, forces and sums as `grainlaw_cg::Tensors` of [`System::snapshot`],
+    /// without building one. (A pair that parted during the step carries an event
+    /// correction of its impulse but is no longer a contact; neither counts it.)
     pub fn stress_parts(&self) -> (Matrix3<f64>, Matrix3<f64>) {
         let images = image_vectors(&self.cell);
         let p = &self.particles;
+        let reach = self.law.reach();
         let chunk = 4096;
         let contact = self
             .pairs
@@ -213,10 +215,10 @@ impl<L: ContactLaw> System<L> {
             .map(|(pairs, forces)| {
                 let mut acc = Matrix3::zeros();
                 for (pair, f) in pairs.iter().zip(forces) {
-                    if f.force != Vector3::zeros() {
-                        let r = p.x[pair.i as usize]
-                            - p.x[pair.j as usize]
-                            - images[pair.shift as usize];
+                    let (i, j) = (pair.i as usize, pair.j as usize);
+                    let r = p.x[i] - p.x[j] - images[pair.shift as usize];
+                    let limit = p.radius[i] + p.radius[j] + reach;
+                    if r.norm_squared() < limit * limit {
                         acc -= r * f.force.transpose();
                     }
                 }
@@ -738,7 +740,14 @@ fn contact_state(
 fn crossing(d2_in: f64, d2_out: f64, touch: f64) -> f64 {
     let inside = touch - d2_in.sqrt();
     let outside = d2_out.sqrt() - touch;
-    (inside / (inside + outside)).clamp(0.0, 1.0)
+    let span = inside + outside;
+    // A pair that rests at touching (the square roots round both to `touch`) gives
+    // 0/0: take the leapfrog's own assumption, mid-step.
+    if span > 0.0 {
+        (inside / span).clamp(0.0, 1.0)
+    } else {
+        0.5
+    }
 }
 
 #[inline]
@@ -879,4 +888,20 @@ fn sort_along_curve(p: &mut Particles, cell: &Cell) {
     let keys: Vec<u64> = p.x.iter().map(key).collect();
     order.sort_by_key(|&k| (keys[k], k));
     p.permute(&order);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::crossing;
+
+    /// A pair resting exactly at touching rounds both distances to `touch`: the
+    /// fraction must stay finite (it was 0/0 = NaN, found in a relaxation at rest).
+    #[test]
+    fn crossing_of_a_pair_at_rest_at_touching_is_finite() {
+        let touch: f64 = 1.0;
+        let d2 = touch * touch;
+        assert_eq!(crossing(d2, d2, touch), 0.5);
+        let theta = crossing(0.81, 1.21, touch);
+        assert!((theta - 0.5).abs() < 1e-12, "{theta}");
+    }
 }
