@@ -135,6 +135,10 @@ pub struct Experiment<L: Friction> {
     pub warnings: Vec<String>,
     pub stages: Vec<StageReport>,
     pub stop: Arc<AtomicBool>,
+    /// VTK output: folder and every how many rows of a stage (None: off).
+    pub vtk: Option<(std::path::PathBuf, u64)>,
+    vtk_frames: usize,
+    rows_in_stage: u64,
 }
 
 /// Runs `f` with the scene's law, monomorphised: the frictionless kernel when no part
@@ -214,6 +218,9 @@ impl<L: Friction> Experiment<L> {
             warnings: Vec::new(),
             stages: Vec::new(),
             stop,
+            vtk: None,
+            vtk_frames: 0,
+            rows_in_stage: 0,
         };
         e.refresh();
         Ok(e)
@@ -289,8 +296,18 @@ impl<L: Friction> Experiment<L> {
         Servo::new(m0, tau, rate_max, self.sys.dt())
     }
 
-    fn record(&mut self, stage: usize) {
+    fn record(&mut self, stage: usize) -> Result<(), String> {
         let snapshot = self.sys.snapshot();
+        if self.rows.last().is_none_or(|r| r.stage != stage) {
+            self.rows_in_stage = 0;
+        }
+        if let Some((dir, every)) = &self.vtk {
+            if self.rows_in_stage % every == 0 {
+                crate::vtk::write(dir, self.vtk_frames, &snapshot, &self.sys.particles.force)?;
+                self.vtk_frames += 1;
+            }
+        }
+        self.rows_in_stage += 1;
         let tensors = Tensors::of(&snapshot);
         let elastic = self.sys.elastic_energy();
         let l = self.sys.velocity_gradient;
@@ -310,6 +327,7 @@ impl<L: Friction> Experiment<L> {
             inertial_number: inertial,
             tensors,
         });
+        Ok(())
     }
 
     fn stopped(&self) -> bool {
@@ -418,8 +436,7 @@ impl<L: Friction> Experiment<L> {
             end: "equilibrium".into(),
             max_inertial_number: 0.0,
         });
-        self.record(0);
-        Ok(())
+        self.record(0)
     }
 
     /// The packing now, for saving and reuse.
@@ -530,7 +547,7 @@ impl<L: Friction> Experiment<L> {
                 ));
             }
             if steps % every == 0 || end.is_some() {
-                self.record(index + 1);
+                self.record(index + 1)?;
                 let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
                 max_inertial = max_inertial.max(i);
                 let fraction = expected.map(|n| (steps as f64 / n).min(1.0));

@@ -5,7 +5,7 @@
 use crate::element::{with_law, Experiment, Friction, LawVisitor, Row, StageReport};
 use crate::output::atomically;
 use crate::scene::Scene;
-use crate::{plot, series, vtk};
+use crate::{plot, series};
 use grainlaw_cg::invariants::{deviator, sym};
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Matrix3;
@@ -154,13 +154,11 @@ impl LawVisitor for Runner<'_> {
             }
             bar.set_message(format!("{strain:+.4e}"));
         };
-        let vtk_dir = self.out.join("vtk");
-        let vtk_every = match self.scene.output.vtk_per_stage {
-            0 => None,
-            n => Some((self.scene.output.rows_per_stage / n).max(1)),
-        };
-        if vtk_every.is_some() {
-            std::fs::create_dir_all(&vtk_dir).map_err(|e| format!("{}: {e}", vtk_dir.display()))?;
+        let out = &self.scene.output;
+        if let Some(per) = out.rows_per_stage.checked_div(out.vtk_per_stage) {
+            let dir = self.out.join("vtk");
+            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            exp.vtk = Some((dir, per.max(1)));
         }
         exp.prepare(&mut progress)?;
         let saved = self.out.join("prepared.data");
@@ -168,20 +166,10 @@ impl LawVisitor for Runner<'_> {
         atomically(&saved, |tmp| {
             std::fs::write(tmp, &data).map_err(|e| e.to_string())
         })?;
-        let mut written_rows = 0;
-        let mut vtk_index = 0;
         let result = (|| {
             for k in 0..self.scene.stages.len() {
                 bar.reset_eta();
                 exp.run_stage(k, &mut progress)?;
-                if let Some(every) = vtk_every {
-                    let snapshot = exp.sys.snapshot();
-                    for _ in (written_rows..exp.rows.len()).step_by(every as usize) {
-                        vtk::write(&vtk_dir, vtk_index, &snapshot, &exp.sys.particles.force)?;
-                        vtk_index += 1;
-                    }
-                }
-                written_rows = exp.rows.len();
                 self.write_outputs(&exp, started, false)?;
                 if stop.load(std::sync::atomic::Ordering::Relaxed) {
                     break;
