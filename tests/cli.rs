@@ -227,3 +227,62 @@ fn run_writes_series_summary_vtk_and_plot() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Ctrl-C (SIGINT) ends the run at the next step: the process exits cleanly and the
+/// outputs reached so far are written, with `"interrupted": true` in the summary.
+#[test]
+fn ctrl_c_stops_cleanly_and_keeps_the_outputs() {
+    let dir = std::env::temp_dir().join(format!("grainlaw_cli_int_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    // A stage far too long to finish: only the interrupt ends it.
+    std::fs::write(
+        &scene,
+        "[particles]\ncount = 150\n[preparation]\npressure = 100.0\nkinetic_ratio = 1e-3\n\
+         [[stage]]\npath = \"simple_shear\"\nrate = 1e-5\nstrain = 100.0\n\
+         [output]\nrows_per_stage = 100000\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_grainlaw"))
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the preparation is saved (the stage is running), then interrupt.
+    let t0 = std::time::Instant::now();
+    while !out.join("prepared.data").exists() {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "the preparation did not finish"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["interrupted"], serde_json::Value::Bool(true));
+    let rows = std::fs::read_to_string(out.join("series.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(
+        rows >= 3,
+        "header, the prepared row and the interrupted one: {rows}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
