@@ -7,6 +7,7 @@ pub mod cg;
 pub mod collide;
 pub mod control;
 pub mod element;
+pub mod fit;
 pub mod generate;
 pub mod output;
 pub mod plot;

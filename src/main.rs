@@ -23,6 +23,9 @@ enum Command {
     /// An element test from a scene file: preparation, load path, series, summary,
     /// VTK and plot in DIR.
     Run(grainlaw::run::RunArgs),
+    /// Fit one relation (jamming_pressure, coordination, saturation, power_law) to two
+    /// columns of a series; prints the parameters, their uncertainties and the residual.
+    Fit(grainlaw::fit::FitArgs),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => grainlaw::bench::run(&args),
         Command::Cg(args) => grainlaw::cg::run(&args),
         Command::Run(args) => grainlaw::run::run(&args),
+        Command::Fit(args) => grainlaw::fit::run(&args).map(|json| println!("{json}")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
