@@ -44,23 +44,15 @@ pub fn mean_pair(scene: &Scene) -> (f64, f64) {
 }
 
 /// The linear normal law of the scene. With `stiffness` the dashpot is LAMMPS' per-mass
-/// form, so every pair has the restitution `e`; with `contact_time` it is MercuryDPM's
-/// constant dashpot for the mean pair.
+/// form set for the restitution `e` of the mean pair (lighter pairs bounce a little
+/// less, heavier ones a little more, as in LAMMPS' gran/hooke); with `contact_time` it
+/// is MercuryDPM's constant dashpot for the mean pair.
 pub fn linear_law(scene: &Scene) -> LinearSpringDashpot {
     let c = &scene.contact;
     let (m_red, _) = mean_pair(scene);
     match c.contact_time {
         Some(t_c) => LinearSpringDashpot::from_contact_time(t_c, c.restitution, m_red),
-        None => {
-            let w0 = (c.stiffness / m_red).sqrt();
-            let l = -c.restitution.ln();
-            let eta0 = l * w0 / (std::f64::consts::PI.powi(2) + l * l).sqrt();
-            LinearSpringDashpot {
-                k: c.stiffness,
-                gamma: 0.0,
-                gamma_per_mass: 2.0 * eta0,
-            }
-        }
+        None => LinearSpringDashpot::with_restitution(c.stiffness, c.restitution, m_red),
     }
 }
 

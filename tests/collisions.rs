@@ -217,3 +217,16 @@ fn bad_collision_input_is_refused_with_the_field_name() {
     let err = run(&cli.args).unwrap_err().to_string();
     assert!(err.contains("stiffness") && err.contains("> 0"), "{err}");
 }
+
+/// The scene's parameterisation by stiffness and restitution: the per-mass dashpot
+/// gives exactly e for the reference pair (closed form of the damped oscillator,
+/// contact_laws.md: e = exp(−η0 π/ω)), to round-off.
+#[test]
+fn stiffness_and_restitution_give_the_restitution_of_the_reference_pair() {
+    use grainlaw_rve::contact::LinearSpringDashpot;
+    for e in [0.3, 0.5, 0.8, 0.95] {
+        let law = LinearSpringDashpot::with_restitution(1e5, e, 0.26);
+        let (_, got, _) = law.analytic(0.26, 1.0).expect("underdamped");
+        assert!((got - e).abs() < 1e-12, "e = {e}: {got}");
+    }
+}

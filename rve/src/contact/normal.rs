@@ -49,6 +49,20 @@ impl LinearSpringDashpot {
         }
     }
 
+    /// Stiffness `k` and the restitution `e` of every pair: LAMMPS' per-mass dashpot
+    /// `γ_per_mass = 2 η0` with `η0 = −ln e · ω0 / sqrt(π² + ln² e)`, `ω0² = k/m_ref`,
+    /// which gives the restitution `e` exactly for a pair of reduced mass `m_ref`.
+    pub fn with_restitution(k: f64, restitution: f64, m_ref: f64) -> Self {
+        let w0 = (k / m_ref).sqrt();
+        let l = -restitution.ln();
+        let eta0 = l * w0 / (std::f64::consts::PI.powi(2) + l * l).sqrt();
+        Self {
+            k,
+            gamma: 0.0,
+            gamma_per_mass: 2.0 * eta0,
+        }
+    }
+
     /// The effective dashpot `γ + γ_per_mass · m_red`.
     pub fn damping(&self, m_red: f64) -> f64 {
         self.gamma + self.gamma_per_mass * m_red
