@@ -28,6 +28,13 @@ enum Command {
     Fit(grainlaw::fit::FitArgs),
 }
 
+/// Standard output that tolerates a closed pipe (`grainlaw fit … | head`): the
+/// reader has what it wanted, so the rest is dropped instead of panicking.
+fn out(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -35,19 +42,17 @@ fn main() -> ExitCode {
             .map_err(|e| e.to_string())
             .and_then(|r| {
                 if args.json {
-                    println!(
-                        "{}",
-                        serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?
-                    );
+                    let json = serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?;
+                    out(&format!("{json}\n"));
                 } else {
-                    print!("{}", grainlaw::collide::table(&r));
+                    out(&grainlaw::collide::table(&r));
                 }
                 Ok(())
             }),
         Command::Bench(args) => grainlaw::bench::run(&args),
         Command::Cg(args) => grainlaw::cg::run(&args),
         Command::Run(args) => grainlaw::run::run(&args),
-        Command::Fit(args) => grainlaw::fit::run(&args).map(|json| println!("{json}")),
+        Command::Fit(args) => grainlaw::fit::run(&args).map(|json| out(&format!("{json}\n"))),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
