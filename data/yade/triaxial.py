@@ -2,7 +2,10 @@
 # STATUS: first draft, not yet validated. Its first run (YADE 2023.02a, Debian) spent
 # 4e5 steps in the preparation without meeting maxUnbalanced = 1e-3 (the ratio stayed
 # near 0.4; now 0.5), and then crashed (exit 139) while the preparation was being
-# inspected over YADE's remote prompt. No YADE figure is quoted anywhere yet.
+# inspected over YADE's remote prompt. A second run (maxUnbalanced = 0.5, niced beside
+# a build) did not finish within its 50-minute timeout. Next: check that
+# PeriTriaxController reaches its goal here (it may need a cell mass or dynCell), print
+# its progress, and time the preparation before the test. No YADE figure is quoted yet.
 # Run: yade -n -x data/yade/triaxial.py OUT.csv
 # Same material as data/scenes/triaxial.toml (first stage): 500 spheres, radii uniform
 # in [0.4, 0.6], density 6/pi, linear normal spring kn = 1e5 per pair, ks = 2/7 kn,
