@@ -75,8 +75,12 @@ pub fn packing(dir: &Path, n: usize) -> Result<Packing, String> {
     Ok(base.tiled(k, k, k))
 }
 
-/// Particle-steps per second of grainlaw on the scene.
-pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
+/// The benchmark scene as a system: the LAMMPS law and dt, sheared at `SHEAR_RATE`.
+/// LAMMPS adds the streaming profile with `velocity ramp` and keeps it with `remap v`;
+/// here it is the affine field L x, implicit in the fluctuation velocities.
+fn sheared_system(
+    pack: Packing,
+) -> Result<System<Composite<LinearSpringDashpot, CoulombSpring>>, String> {
     let options = Options {
         time_step: TimeStepPolicy {
             dt: Some(LAMMPS_DT),
@@ -85,16 +89,15 @@ pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
         },
         ..Options::default()
     };
-    let mut sys = System::new(
-        pack.particles.clone(),
-        pack.cell.clone(),
-        lammps_law(),
-        options,
-    )
-    .map_err(|e| e.to_string())?;
+    let mut sys =
+        System::new(pack.particles, pack.cell, lammps_law(), options).map_err(|e| e.to_string())?;
     sys.velocity_gradient = Matrix3::new(0.0, SHEAR_RATE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    // LAMMPS adds the streaming profile with `velocity ramp` and keeps it with
-    // `remap v`; here it is the affine field L x, implicit in the fluctuation velocities.
+    Ok(sys)
+}
+
+/// Particle-steps per second of grainlaw on the scene.
+pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
+    let mut sys = sheared_system(pack.clone())?;
     // A few untimed steps first, as LAMMPS' `run 0` set-up is untimed too.
     sys.run(20).map_err(|e| e.to_string())?;
     let t0 = Instant::now();
@@ -168,17 +171,7 @@ pub fn run_lammps(pack: &Packing, n: usize, steps: u64) -> Result<f64, String> {
 /// A snapshot of the benchmark scene tiled `k` times, after a few sheared steps.
 fn cg_snapshot(args: &BenchArgs, tiles: [usize; 3]) -> Result<grainlaw_cg::Snapshot, String> {
     let pack = packing(&args.packings, 1000)?.tiled(tiles[0], tiles[1], tiles[2]);
-    let options = Options {
-        time_step: TimeStepPolicy {
-            dt: Some(LAMMPS_DT),
-            allow_large_dt: true,
-            ..TimeStepPolicy::default()
-        },
-        ..Options::default()
-    };
-    let mut sys =
-        System::new(pack.particles, pack.cell, lammps_law(), options).map_err(|e| e.to_string())?;
-    sys.velocity_gradient = Matrix3::new(0.0, SHEAR_RATE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut sys = sheared_system(pack)?;
     sys.run(10).map_err(|e| e.to_string())?;
     Ok(sys.snapshot())
 }

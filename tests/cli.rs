@@ -9,6 +9,29 @@ fn grainlaw(args: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
+/// A fresh folder `grainlaw_cli_NAME_PID` in the system's temporary folder.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("grainlaw_cli_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `grainlaw run` of the scene `text` written into a fresh folder: the folder, and the
+/// command (quiet, output in FOLDER/out) ready to run.
+fn run_command(name: &str, text: &str) -> (std::path::PathBuf, Command) {
+    let dir = fresh_dir(name);
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_grainlaw"));
+    cmd.arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--quiet");
+    (dir, cmd)
+}
+
 /// `collide --json` prints one object `{"measured": {...}, "analytic": {...}}` with the
 /// documented keys; the canonical linear case (contact_laws.md) reads back its t_c.
 #[test]
@@ -65,7 +88,7 @@ fn collide_table_and_clear_errors() {
 /// tests/coarse_graining.rs).
 #[test]
 fn cg_writes_tensors_and_fields() {
-    let dir = std::env::temp_dir().join(format!("grainlaw_cli_cg_{}", std::process::id()));
+    let dir = fresh_dir("cg");
     let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data/lammps/cg");
     let out = grainlaw(&[
         "cg",
@@ -118,7 +141,7 @@ fn cg_writes_tensors_and_fields() {
 /// before anything is written.
 #[test]
 fn cg_refuses_bad_columns_and_kernels() {
-    let dir = std::env::temp_dir().join(format!("grainlaw_cli_cg_bad_{}", std::process::id()));
+    let dir = fresh_dir("cg_bad");
     let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data/lammps/cg");
     let atoms = format!("{data}/atoms_frictional.dump.gz");
     let pairs = format!("{data}/pairs_frictional.dump.gz");
@@ -160,25 +183,14 @@ fn cg_refuses_bad_columns_and_kernels() {
 /// the plot; every series column is documented in the README.
 #[test]
 fn run_writes_series_summary_vtk_and_plot() {
-    let dir = std::env::temp_dir().join(format!("grainlaw_cli_run_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("scene.toml");
-    std::fs::write(
-        &scene,
+    let (dir, mut cmd) = run_command(
+        "run",
         "[particles]\ncount = 150\n[preparation]\npressure = 100.0\nkinetic_ratio = 1e-3\n\
          [[stage]]\npath = \"triaxial\"\nrate = 1e-4\nstrain = 0.005\n\
          [output]\nrows_per_stage = 20\nvtk_per_stage = 2\n",
-    )
-    .unwrap();
+    );
     let out = dir.join("out");
-    let o = grainlaw(&[
-        "run",
-        scene.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let o = cmd.output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in [
         "series.csv",
@@ -232,30 +244,15 @@ fn run_writes_series_summary_vtk_and_plot() {
 /// outputs reached so far are written, with `"interrupted": true` in the summary.
 #[test]
 fn ctrl_c_stops_cleanly_and_keeps_the_outputs() {
-    let dir = std::env::temp_dir().join(format!("grainlaw_cli_int_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("scene.toml");
     // A stage far too long to finish: only the interrupt ends it.
-    std::fs::write(
-        &scene,
+    let (dir, mut cmd) = run_command(
+        "int",
         "[particles]\ncount = 150\n[preparation]\npressure = 100.0\nkinetic_ratio = 1e-3\n\
          [[stage]]\npath = \"simple_shear\"\nrate = 1e-5\nstrain = 100.0\n\
          [output]\nrows_per_stage = 100000\n",
-    )
-    .unwrap();
+    );
     let out = dir.join("out");
-    let child = Command::new(env!("CARGO_BIN_EXE_grainlaw"))
-        .args([
-            "run",
-            scene.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = cmd.stderr(std::process::Stdio::piped()).spawn().unwrap();
     // Wait until the preparation is saved (the stage is running), then interrupt.
     let t0 = std::time::Instant::now();
     while !out.join("prepared.data").exists() {
@@ -292,8 +289,7 @@ fn ctrl_c_stops_cleanly_and_keeps_the_outputs() {
 /// in src/fit.rs); a missing column is named with the ones available.
 #[test]
 fn fit_reads_columns_and_recovers_a_law() {
-    let dir = std::env::temp_dir().join(format!("grainlaw_cli_fit_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = fresh_dir("fit");
     let csv = dir.join("series.csv");
     let mut text = String::from("stage,strain,q_over_p\n");
     for k in 0..50 {
