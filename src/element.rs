@@ -112,6 +112,7 @@ pub struct StageReport {
 /// Progress: (stage label, fraction done or None, driving strain).
 pub type ProgressFn<'a> = dyn FnMut(&str, Option<f64>, f64) + 'a;
 
+#[derive(Clone)]
 pub struct Experiment<L: Friction> {
     pub sys: System<L>,
     pub scene: Scene,
@@ -358,14 +359,7 @@ impl<L: Friction> Experiment<L> {
                 }
             };
             self.advance(&slots, &mut servo)?;
-            if damping < 1.0 {
-                for v in self.sys.particles.v.iter_mut() {
-                    *v *= damping;
-                }
-                for w in self.sys.particles.w.iter_mut() {
-                    *w *= damping;
-                }
-            }
+            self.damp(damping);
             steps += 1;
             if steps % 100 != 0 {
                 continue;
@@ -429,6 +423,47 @@ impl<L: Friction> Experiment<L> {
             max_inertial_number: 0.0,
         });
         self.record(0)
+    }
+
+    /// Background damping: scales the fluctuation and angular velocities by `factor`.
+    fn damp(&mut self, factor: f64) {
+        if factor < 1.0 {
+            for v in self.sys.particles.v.iter_mut() {
+                *v *= factor;
+            }
+            for w in self.sys.particles.w.iter_mut() {
+                *w *= factor;
+            }
+        }
+    }
+
+    /// `steps` steps under the prescribed velocity gradient `l` (its upper triangle).
+    pub fn strain(&mut self, l: &Matrix3<f64>, steps: u64) -> Result<(), String> {
+        let slots = SLOTS.map(|rc| Ctl::Rate(l[rc]));
+        let mut servo = self.servo(0.0);
+        for _ in 0..steps {
+            self.advance(&slots, &mut servo)?;
+        }
+        Ok(())
+    }
+
+    /// Holds the cell and relaxes, with background damping at `rate` (1/time), until
+    /// kinetic/elastic energy falls below `kinetic_ratio` (checked every 50 steps) or
+    /// `max_steps` pass; returns whether the criterion was met.
+    pub fn relax(&mut self, kinetic_ratio: f64, rate: f64, max_steps: u64) -> Result<bool, String> {
+        let factor = (-rate * self.sys.dt()).exp();
+        let mut servo = self.servo(0.0);
+        let slots = [Ctl::Rate(0.0); 6];
+        for step in 1..=max_steps {
+            self.advance(&slots, &mut servo)?;
+            self.damp(factor);
+            if step % 50 == 0
+                && self.sys.kinetic_energy() < kinetic_ratio * self.sys.elastic_energy()
+            {
+                return Ok(true);
+            }
+        }
+        Ok(false)
     }
 
     /// The packing now, for saving and reuse.

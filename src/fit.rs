@@ -21,6 +21,8 @@ pub enum Model {
     Saturation,
     /// Power law `y = a x^n`. Params: a, n.
     PowerLaw,
+    /// Straight line `y = a + b x` (e.g. the critical-state line φ_cs(ln p)). Params: a, b.
+    Linear,
 }
 
 impl Model {
@@ -30,9 +32,10 @@ impl Model {
             "coordination" => Model::Coordination,
             "saturation" => Model::Saturation,
             "power_law" => Model::PowerLaw,
+            "linear" => Model::Linear,
             other => {
                 return Err(format!(
-                    "--model `{other}` is unknown; valid: jamming_pressure, coordination, saturation, power_law"
+                    "--model `{other}` is unknown; valid: jamming_pressure, coordination, saturation, power_law, linear"
                 ))
             }
         })
@@ -44,6 +47,7 @@ impl Model {
             Model::Coordination => &["c1", "phi_c", "alpha"],
             Model::Saturation => &["y0", "y_inf", "x0"],
             Model::PowerLaw => &["a", "n"],
+            Model::Linear => &["a", "b"],
         }
     }
 
@@ -56,6 +60,7 @@ impl Model {
             Model::Coordination => 6.0 + p[0] * (x / p[1] - 1.0).max(0.0).powf(p[2]),
             Model::Saturation => p[1] - (p[1] - p[0]) * (-x / p[2]).exp(),
             Model::PowerLaw => p[0] * x.powf(p[1]),
+            Model::Linear => p[0] + p[1] * x,
         }
     }
 
@@ -82,6 +87,11 @@ impl Model {
                     / (x_max / x_min).ln();
                 let n = if n.is_finite() { n } else { 1.0 };
                 vec![first / xs[0].powf(n), n]
+            }
+            Model::Linear => {
+                let b = (last - first) / (xs[xs.len() - 1] - xs[0]);
+                let b = if b.is_finite() { b } else { 0.0 };
+                vec![first - b * xs[0], b]
             }
         }
     }
@@ -279,6 +289,8 @@ mod tests {
             ),
             (Model::Saturation, vec![0.1, 0.9, 0.02], lin(0.0, 0.2, 60)),
             (Model::PowerLaw, vec![3.0e3, 0.33], lin(10.0, 1000.0, 30)),
+            // The critical-state line φ_cs = a + b ln p over ln p ∈ [ln 50, ln 800].
+            (Model::Linear, vec![0.571, 0.0107], lin(3.9, 6.7, 20)),
         ]
     }
 

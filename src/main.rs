@@ -26,6 +26,10 @@ enum Command {
     /// Fit one relation (jamming_pressure, coordination, saturation, power_law) to two
     /// columns of a series; prints the parameters, their uncertainties and the residual.
     Fit(grainlaw::fit::FitArgs),
+    /// Constitutive tables from a sweep file: RVEs at several states, probed and loaded
+    /// along paths in parallel; writes table.csv, paths/*.csv, table.nc, params.json and
+    /// report.png in DIR.
+    Table(grainlaw::table::TableArgs),
 }
 
 /// Standard output that tolerates a closed pipe (`grainlaw fit … | head`): the
@@ -52,6 +56,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => grainlaw::bench::run(&args),
         Command::Cg(args) => grainlaw::cg::run(&args),
         Command::Run(args) => grainlaw::run::run(&args),
+        Command::Table(args) => grainlaw::table::run(&args),
         Command::Fit(args) => grainlaw::fit::run(&args).map(|json| out(&format!("{json}\n"))),
     };
     match result {

@@ -47,7 +47,7 @@ struct Summary<'a> {
 }
 
 /// The stop flag, set by Ctrl-C (one handler per process).
-fn stop_flag() -> Arc<AtomicBool> {
+pub fn stop_flag() -> Arc<AtomicBool> {
     static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));

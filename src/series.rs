@@ -13,7 +13,7 @@ pub struct ColumnDef {
     pub name: String,
     pub unit: &'static str,
     pub meaning: String,
-    value: Box<dyn Fn(&Row) -> f64>,
+    pub value: Box<dyn Fn(&Row) -> f64>,
 }
 
 fn col(

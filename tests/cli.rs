@@ -337,3 +337,185 @@ fn fit_reads_columns_and_recovers_a_law() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A small frictional sweep: 120 spheres at four pressures, probes, a short triaxial
+/// and an elastic oedometric path.
+const SMALL_SWEEP: &str = r#"
+seed = 3
+[particles]
+count = 120
+[contact]
+friction = 0.5
+[preparation]
+friction = 0.0
+[sweep]
+pressures = [200, 400, 800, 1600]
+[sweep.probe]
+ramp_time = 40
+[[sweep.path]]
+name = "triaxial"
+path = "triaxial"
+rate = 4e-5
+strain = 0.01
+[[sweep.path]]
+name = "oedometric"
+path = "oedometric"
+rate = 2e-5
+strain = 2e-3
+until = "q/p >= 0.3"
+"#;
+
+fn table_command(name: &str, text: &str) -> (std::path::PathBuf, Command) {
+    let dir = fresh_dir(name);
+    let sweep = dir.join("sweep.toml");
+    std::fs::write(&sweep, text).unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_grainlaw"));
+    cmd.arg("table")
+        .arg(&sweep)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--quiet");
+    (dir, cmd)
+}
+
+/// `grainlaw table` writes its four outputs and the path tables (issue 5, item 3):
+/// table.csv with a row per state; paths/*.csv in the columns of `grainlaw run`;
+/// table.nc with the dimensions `state` and `strain` and units on every variable;
+/// params.json with the fits, each with uncertainties; report.png.
+/// Physics asserted on the frictional tangents, where the shear block is well above
+/// its noise: isotropic within 15 % (|D − D_iso|/|D|; 1/√N_contacts ≈ 6 % per
+/// component here), symmetric within 5 %, positive-definite; a misplaced √2 of the
+/// Mandel shear would put the shear block 40 % off the isotropic fit.
+#[test]
+fn table_writes_csv_netcdf_params_and_report() {
+    let (dir, mut cmd) = table_command("table", SMALL_SWEEP);
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out_dir = dir.join("out");
+    let csv = std::fs::read_to_string(out_dir.join("table.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "a row per state");
+    let col = |name: &str| {
+        let k = header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("table.csv has `{name}`"));
+        rows.iter().map(|r| r[k]).collect::<Vec<f64>>()
+    };
+    for name in [
+        "p",
+        "phi",
+        "coordination_corrected",
+        "anisotropy",
+        "bulk_modulus",
+        "shear_modulus",
+        "coupling",
+        "D_11",
+        "D_66",
+        "D_loading_34",
+        "triaxial_peak_stress_ratio",
+        "oedometric_residual_phi",
+    ] {
+        assert!(col(name).iter().all(|v| v.is_finite()), "{name} finite");
+    }
+    let p = col("p");
+    assert!(
+        p.windows(2).all(|w| w[1] > w[0]),
+        "states in order of p: {p:?}"
+    );
+    for (k, ((a, s), e)) in col("tangent_anisotropy")
+        .iter()
+        .zip(col("asymmetry"))
+        .zip(col("min_eigenvalue"))
+        .enumerate()
+    {
+        assert!(
+            *a < 0.15 && s < 0.05 && e > 0.0,
+            "state {k}: anisotropy {a}, asymmetry {s}, min eigenvalue {e}"
+        );
+    }
+    let series_header = {
+        let text = std::fs::read_to_string(out_dir.join("paths/triaxial_p200.csv")).unwrap();
+        text.lines().next().unwrap().to_string()
+    };
+    assert!(series_header.starts_with("stage,step,time,strain_xx"));
+    assert_eq!(std::fs::read_dir(out_dir.join("paths")).unwrap().count(), 8);
+
+    let nc = netcdf::open(out_dir.join("table.nc")).unwrap();
+    assert_eq!(nc.dimension("state").unwrap().len(), 4);
+    assert_eq!(nc.dimension("strain").unwrap().len(), 101);
+    let v = nc.variable("triaxial_q").unwrap();
+    let dims: Vec<String> = v.dimensions().iter().map(|d| d.name()).collect();
+    assert_eq!(dims, ["state", "strain"]);
+    for var in nc.variables() {
+        assert!(var.attribute("units").is_some(), "{} has units", var.name());
+    }
+    assert!(nc.attribute("grainlaw_version").is_some() && nc.attribute("sweep").is_some());
+
+    let params: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("params.json")).unwrap())
+            .unwrap();
+    for fit in [
+        "pressure_fit",
+        "coordination_fit",
+        "bulk_modulus_fit",
+        "shear_modulus_fit",
+    ] {
+        let f = &params[fit];
+        assert!(
+            f["params"].is_array() && f["uncertainty"].is_array(),
+            "{fit}: {f}"
+        );
+        assert!(
+            f["x_range"].is_array() && f["rms_residual"].is_number(),
+            "{fit}"
+        );
+    }
+    assert!(params["critical_stress_ratio"].is_array());
+    assert_eq!(params["paths"].as_array().unwrap().len(), 8);
+    let png = std::fs::read(out_dir.join("report.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+/// Bad sweep files are refused, naming the field, and nothing is written.
+#[test]
+fn bad_sweeps_are_refused_with_nothing_written() {
+    for (text, expected) in [
+        ("[sweep]\npressures = [100]\nprobes = true\n", "probes"),
+        (
+            "[sweep]\npressures = []\n[sweep.probe]\n",
+            "sweep.pressures",
+        ),
+        ("[sweep]\npressures = [100]\n", "sweep"),
+        (
+            "[sweep]\npressures = [-5]\n[sweep.probe]\n",
+            "preparation.pressure",
+        ),
+        (
+            "[sweep]\npressures = [100]\n[sweep.probe]\nstrain = 0.5\n",
+            "sweep.probe.strain",
+        ),
+        (
+            "[[stage]]\npath = \"isotropic\"\n[sweep]\npressures = [100]\n[sweep.probe]\n",
+            "[[sweep.path]]",
+        ),
+    ] {
+        let (dir, mut cmd) = table_command("bad_sweep", text);
+        let out = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{text}: refused");
+        assert!(
+            err.contains(expected),
+            "{text}: error names `{expected}`: {err}"
+        );
+        assert!(!dir.join("out").exists(), "{text}: nothing written");
+    }
+}

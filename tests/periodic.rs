@@ -358,3 +358,71 @@ fn too_large_a_time_step_is_refused_with_the_limit() {
         "{err}"
     );
 }
+
+/// The tangential spring is loaded by the affine field. Two touching spheres too heavy
+/// to move off it (ρ = 1e9) ride a velocity gradient for t = 0.1; the relative
+/// velocity of the contact points is then `L (x_i − x_j)`, tangential in both cases
+/// below, so the spring holds `k_t |L d| t` (μ = 100: no sliding). Checked for simple
+/// shear (branch along z, L_xz = g: half stretch, half spin) and for a pure stretch
+/// (branch at 45° in xz, L = diag(g, 0, −g)). Tolerance 1e-3: the branch turns by
+/// g t = 1e-4 over the run, and the fluctuation motion is O(1e-9).
+/// (YADE 2023.02a gives the stretch case to 1e-3 and half the force in simple shear:
+/// VALIDATION.md, element tests.)
+#[test]
+fn tangential_spring_follows_the_affine_field() {
+    let g = 1e-3;
+    let s = 0.999 / 2f64.sqrt();
+    let cases = [
+        (
+            Vector3::new(0.0, 0.0, 0.999),
+            Matrix3::new(0.0, 0.0, g, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        ),
+        (
+            Vector3::new(s, 0.0, s),
+            Matrix3::new(g, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -g),
+        ),
+    ];
+    for (branch, l) in cases {
+        let mut p = Particles::default();
+        let centre = Vector3::new(5.0, 5.0, 5.0);
+        p.push(centre, 0.5, 1e9);
+        p.push(centre + branch, 0.5, 1e9);
+        let law = Composite::with_friction(
+            LinearSpringDashpot {
+                k: 1e5,
+                gamma: 0.0,
+                gamma_per_mass: 0.0,
+            },
+            CoulombSpring {
+                k: 1e5,
+                gamma: 0.0,
+                gamma_per_mass: 0.0,
+                mu_static: 100.0,
+                mu_dynamic: 100.0,
+            },
+        );
+        let options = Options {
+            time_step: TimeStepPolicy {
+                dt: Some(1e-4),
+                allow_large_dt: true,
+                ..TimeStepPolicy::default()
+            },
+            ..Options::default()
+        };
+        let cell = Cell::orthogonal(10.0, 10.0, 10.0).unwrap();
+        let mut sys = System::new(p, cell, law, options).unwrap();
+        sys.velocity_gradient = l;
+        for _ in 0..1000 {
+            sys.step().unwrap();
+        }
+        let snap = sys.snapshot();
+        let c = &snap.contacts[0];
+        let n = c.branch.normalize();
+        let ft = (c.force - n * n.dot(&c.force)).norm();
+        let expected = 1e5 * (l * branch).norm() * sys.time;
+        assert!(
+            (ft - expected).abs() < 1e-3 * expected,
+            "|f_t| = {ft}, expected k_t |L d| t = {expected}"
+        );
+    }
+}

@@ -1,84 +1,149 @@
 # YADE reference run for grainlaw's periodic triaxial test (issue 4 cross-check).
-# STATUS: first draft, not yet validated. Its first run (YADE 2023.02a, Debian) spent
-# 4e5 steps in the preparation without meeting maxUnbalanced = 1e-3 (the ratio stayed
-# near 0.4; now 0.5), and then crashed (exit 139) while the preparation was being
-# inspected over YADE's remote prompt. A second run (maxUnbalanced = 0.5, niced beside
-# a build) did not finish within its 50-minute timeout. Next: check that
-# PeriTriaxController reaches its goal here (it may need a cell mass or dynCell), print
-# its progress, and time the preparation before the test. No YADE figure is quoted yet.
-# Run: yade -n -x data/yade/triaxial.py OUT.csv
-# Same material as data/scenes/triaxial.toml (first stage): 500 spheres, radii uniform
-# in [0.4, 0.6], density 6/pi, linear normal spring kn = 1e5 per pair, ks = 2/7 kn,
-# normal dashpot of the mean pair (e = 0.5), frictionless preparation to p = 100, then
-# mu = 0.5 and axial compression at strain rate 2e-5/t_c with the lateral stress held.
-# ViscElMat combines the two materials' springs in series, so each material gets
-# twice the pair value.
-import sys, math
-from yade import pack, utils
+#
+# Both codes start from the same prepared state: grainlaw's `prepared.data` of
+# data/scenes/triaxial.toml (500 spheres, radii uniform in [0.4, 0.6], frictionless
+# preparation to p = 100 in static equilibrium). Preparing in YADE as well would add the
+# two codes' preparation protocols to the comparison (and YADE's PeriTriaxController
+# preparation did not converge in 4e5 steps here); the test itself is what is compared.
+#
+# The law: linear normal spring k_n = 1e5 per pair, tangential spring k_t = 2/7 k_n,
+# Coulomb mu = 0.5, no dashpots (YADE's FrictMat + Law2_ScGeom_FrictPhys_CundallStrack;
+# grainlaw's data/yade/triaxial_undamped.toml, restitution 1). Ip2_FrictMat_FrictMat_FrictPhys
+# gives k_n = 2 E1 r1 E2 r2 / (E1 r1 + E2 r2) and k_t = nu k_n: each particle gets its own
+# material with E = k_n / r, so that every pair has k_n, and nu = 2/7.
+#
+# Not ViscElMat: its Law2_ScGeom_ViscElPhys_Basic (YADE 2023.02a) adds the periodic
+# image's velocity shift with the wrong sign (relative velocity 1 - 2 "+ shiftVel"), so
+# the tangential spring of a contact across the cell boundary grows with the cell's
+# velocity gradient times the cell size: two heavy spheres across the boundary under a
+# pure stretch got |f_t| = 131 where k_t |L d| t = 9.99 (CundallStrack: exact), and a
+# sticking undamped packing gained 327 of elastic energy for 127 of input work. That is
+# what made the first comparison (peak q/p 0.70 against grainlaw's 1.17) disagree.
+#
+# The test: axial (z) compression at the scene's rate, 2e-5 / t_c with t_c and dt read
+# from grainlaw's summary.json, the lateral stresses held at -100 by a PI servo on the
+# contact stress (utils.getStress), no background damping, to an axial log strain of
+# -0.1. Rows every `record_every` steps go to OUT.csv.
+#
+# Run:  yade -n -x data/yade/triaxial.py PREPARED.data SUMMARY.json OUT.csv [oedometric]
+# (data/yade/run.sh runs both codes and compares.)
+import sys, math, json
+from yade import utils
 
-out = sys.argv[1] if len(sys.argv) > 1 else 'yade_triaxial.csv'
-kn, ks = 1e5, 2.0 / 7.0 * 1e5
-rho = 6.0 / math.pi
-m_mean = rho * 4.0 / 3.0 * math.pi * 0.5**3
-m_red = 0.5 * m_mean
-w0 = math.sqrt(kn / m_red)
-eta0 = math.log(2.0) * w0 / math.sqrt(math.pi**2 + math.log(2.0)**2)
-cn = 2.0 * eta0 * m_red        # the mean pair's dashpot (grainlaw: per unit mass)
-t_c = math.pi / math.sqrt(kn / m_red - eta0**2)
+data_path, summary_path, out = sys.argv[1], sys.argv[2], sys.argv[3]
+oedometric = len(sys.argv) > 4 and sys.argv[4] == 'oedometric'
+summary = json.load(open(summary_path))
+scene = summary['scene']
+dt, t_c = summary['dt'], summary['contact_time']
+kn = scene['contact']['stiffness']
+ks = scene['contact']['tangential_stiffness_ratio'] * kn
+mu = scene['contact']['friction']
+stage = scene['stage'][0]
+rate = stage['rate'] / t_c
+strain_end = stage['strain']
+sigma_lat = -scene['preparation']['pressure']
+r0 = scene['particles']['radius']
+assert scene['contact']['restitution'] == 1.0, 'the comparison is without dashpots'
+
+# grainlaw's LAMMPS data file: box, then "id type diameter density x y z".
+lines = open(data_path).read().split('\n')
+box = {}
+atoms = []
+section = None
+for line in lines:
+    w = line.split()
+    if not w:
+        continue
+    if len(w) >= 4 and w[2] == 'xlo':
+        box['x'] = float(w[1])
+    elif len(w) >= 4 and w[2] == 'ylo':
+        box['y'] = float(w[1])
+    elif len(w) >= 4 and w[2] == 'zlo':
+        box['z'] = float(w[1])
+    elif len(w) >= 6 and w[3] == 'xy':
+        box['xy'], box['xz'], box['yz'] = map(float, w[:3])
+    elif w[0] in ('Atoms', 'Velocities'):
+        section = w[0]
+    elif section == 'Atoms' and len(w) >= 7:
+        atoms.append([float(v) for v in w[2:7]])
 
 O.periodic = True
-mat = O.materials.append(ViscElMat(kn=2 * kn, ks=2 * ks, cn=2 * cn, cs=0.0,
-                                   density=rho, frictionAngle=0.0))
-sp = pack.SpherePack()
-side = (500 * 4.0 / 3.0 * math.pi * 0.5**3 * 1.04 / 0.3) ** (1.0 / 3.0)
-sp.makeCloud((0, 0, 0), (side, side, side), rMean=0.5, rRelFuzz=0.2, num=500,
-             periodic=True, seed=1)
-sp.toSimulation(material=mat)
-O.cell.hSize = Matrix3(side, 0, 0, 0, side, 0, 0, 0, side)
+O.cell.hSize = Matrix3(box['x'], box['xy'], box['xz'],
+                       0, box['y'], box['yz'],
+                       0, 0, box['z'])
+h0 = Matrix3(O.cell.hSize)
+solid = 0.0
+for d, rho, x, y, z in atoms:
+    r = 0.5 * d
+    mat = O.materials.append(FrictMat(young=kn / r, poisson=ks / kn, density=rho,
+                                      frictionAngle=math.atan(mu)))
+    O.bodies.append(utils.sphere((x, y, z), r, material=mat))
+    solid += 4.0 / 3.0 * math.pi * r**3
 
-O.dt = t_c / 50.0 * (0.4 / 0.5) ** 1.5   # t_c/50 of the lightest pair (r = 0.4)
-rate = 2e-5 / t_c
-O.engines = [
-    ForceResetter(),
-    InsertionSortCollider([Bo1_Sphere_Aabb()], verletDist=0.05),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
-                    [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
-                    [Law2_ScGeom_ViscElPhys_Basic()]),
-    PeriTriaxController(label='servo', goal=(-100, -100, -100), stressMask=7,
-                        maxStrainRate=(1e-3 / t_c,) * 3, maxUnbalanced=0.5,
-                        doneHook='O.pause()'),
-    NewtonIntegrator(damping=0.2),
-]
-O.run(2000000, True)
-# Friction for the test, on the existing contacts too; no background damping.
-mu = 0.5
-mat.frictionAngle = math.atan(mu)
-for i in O.interactions:
-    if i.isReal:
-        i.phys.tangensOfFrictionAngle = mu
-O.engines[-1].damping = 0.0
-h0 = O.cell.hSize[2, 2]
-solid = sum(4.0 / 3.0 * math.pi * b.shape.radius**3 for b in O.bodies)
+# Modulus for the servo gain: the affine estimate k phi C / (6 pi r), as in grainlaw.
+servo = {'integral': [0.0, 0.0], 'modulus': None}
+tau = 20.0 * t_c
+every = 10
+
+
+def log_strain(i):
+    return math.log(O.cell.hSize[i, i] / h0[i, i])
+
+
+def control():
+    s = utils.getStress()
+    if servo['modulus'] is None:
+        n = sum(1 for i in O.interactions if i.isReal)
+        phi = solid / O.cell.volume
+        servo['modulus'] = kn * phi * (2.0 * n / len(O.bodies)) / (6.0 * math.pi * r0)
+    m = servo['modulus']
+    lat = []
+    for k in (0, 1):
+        err = s[k, k] - sigma_lat          # > 0: less compressed than the target
+        servo['integral'][k] += err * dt * every
+        lat.append(-(err / (m * tau) + servo['integral'][k] / (m * tau * tau)))
+    if oedometric:
+        lat = [0.0, 0.0]
+    O.cell.velGrad = Matrix3(lat[0], 0, 0, 0, lat[1], 0, 0, 0, -rate)
+
+
 rows = []
+
 
 def record():
     s = utils.getStress()
-    ezz = math.log(O.cell.hSize[2, 2] / h0)
     p = -(s[0, 0] + s[1, 1] + s[2, 2]) / 3.0
-    q = abs(s[2, 2] - 0.5 * (s[0, 0] + s[1, 1]))
-    rows.append((ezz, s[0, 0], s[1, 1], s[2, 2], p, q, solid / O.cell.volume))
+    dev = [s[i, i] + p for i in range(3)]
+    q = math.sqrt(1.5 * (sum(v * v for v in dev)
+                         + 2 * (s[0, 1]**2 + s[0, 2]**2 + s[1, 2]**2)))
+    n = sum(1 for i in O.interactions if i.isReal)
+    rows.append((O.iter, O.time, log_strain(0), log_strain(1), log_strain(2),
+                 s[0, 0], s[1, 1], s[2, 2], p, q, q / p, solid / O.cell.volume,
+                 2.0 * n / len(O.bodies)))
+    if len(rows) % 20 == 0:
+        print('yade: step %d strain_zz %.4f p %.2f q/p %.4f phi %.4f'
+              % (O.iter, rows[-1][4], p, q / p, rows[-1][11]), flush=True)
+    if rows[-1][4] <= -strain_end:
+        O.pause()
 
-servo.stressMask = 3
-servo.goal = (-100, -100, -0.1)
-servo.maxStrainRate = (5 * rate, 5 * rate, rate)
-servo.maxUnbalanced = 10.0
-servo.doneHook = ''
-steps = int(0.1 / (rate * O.dt))
-for k in range(100):
-    O.run(steps // 100, True)
-    record()
+
+O.dt = dt
+steps = int(strain_end / (rate * dt))
+record_every = max(1, steps // 400)
+O.engines = [
+    ForceResetter(),
+    InsertionSortCollider([Bo1_Sphere_Aabb()], verletDist=0.05 * r0),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
+                    [Ip2_FrictMat_FrictMat_FrictPhys()],
+                    [Law2_ScGeom_FrictPhys_CundallStrack()]),
+    PyRunner(command='control()', iterPeriod=every, initRun=True),
+    PyRunner(command='record()', iterPeriod=record_every, initRun=True),
+    NewtonIntegrator(damping=0.0),
+]
+O.run(2 * steps, True)
 with open(out, 'w') as f:
-    f.write('strain_zz,stress_xx,stress_yy,stress_zz,p,q,phi\n')
+    f.write('step,time,strain_xx,strain_yy,strain_zz,stress_xx,stress_yy,stress_zz,'
+            'p,q,stress_ratio,phi,coordination\n')
     for r in rows:
-        f.write(','.join('%.10g' % x for x in r) + '\n')
-print('YADE done:', len(rows), 'rows, final q/p', rows[-1][5] / rows[-1][4])
+        f.write(','.join(repr(v) for v in r) + '\n')
+print('yade: wrote %d rows to %s' % (len(rows), out))

@@ -78,7 +78,9 @@ pub struct Counters {
     pub basis_reductions: u64,
 }
 
-/// A periodic packing of spheres with a contact law `L`, monomorphised.
+/// A periodic packing of spheres with a contact law `L`, monomorphised. A clone is an
+/// independent copy with the contact history (probes branch from one state).
+#[derive(Clone)]
 pub struct System<L: ContactLaw> {
     pub particles: Particles,
     cell: Cell,
