@@ -77,12 +77,19 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| err(&e))?;
-        for (k, (name, points)) in panel.curves.iter().enumerate() {
+        // A curve named "… fit" is drawn thin in the colour of the curve before it (the
+        // data it fits).
+        let mut k = 0;
+        for (i, (name, points)) in panel.curves.iter().enumerate() {
+            let fit = name.ends_with("fit") && i > 0;
+            if i > 0 && !fit {
+                k += 1;
+            }
             let colour = colours[k % colours.len()];
             chart
                 .draw_series(LineSeries::new(
                     points.iter().copied(),
-                    colour.stroke_width(2),
+                    colour.stroke_width(if fit { 1 } else { 2 }),
                 ))
                 .map_err(|e| err(&e))?
                 .label(*name)

@@ -109,12 +109,15 @@ impl SweepScene {
         Ok(s)
     }
 
-    /// The states in the order they are prepared: pressures, then volume fractions,
-    /// each ascending (each state is compressed from the one before).
+    /// The states in the order they are prepared, each from the one before: the
+    /// pressures descending (compressed to the highest, then unloaded step by step: the
+    /// unloading branch of a frictionless packing is reversible, while the first
+    /// loading from the gas still compacts it, which scatters φ at a given p by up to
+    /// 1e-2 between protocols), then the volume fractions ascending (compression).
     pub fn states(&self) -> Vec<StateSpec> {
         let mut p = self.sweep.pressures.clone();
         let mut f = self.sweep.volume_fractions.clone();
-        p.sort_by(f64::total_cmp);
+        p.sort_by(|a, b| b.total_cmp(a));
         f.sort_by(f64::total_cmp);
         let p = p.into_iter().map(StateSpec::Pressure);
         p.chain(f.into_iter().map(StateSpec::VolumeFraction))
@@ -209,9 +212,8 @@ impl LawVisitor for SweepRunner<'_> {
     type Output = Result<Vec<StateResult>, String>;
 
     fn visit<L: Friction>(self, law: L) -> Self::Output {
-        // The states are prepared one from the other, in order: one isotropic loading
-        // branch, so that p(φ) and C*(φ) are those of a single packing (independent
-        // preparations scatter in φ by ~3e-3 at a given p).
+        // The states are prepared one from the other (see `SweepScene::states`), so
+        // that p(φ) and C*(φ) are those of one packing on one branch.
         let mut prepared: Vec<Experiment<L>> = Vec::new();
         let prep_mu = self.sweep.base.preparation.friction;
         for &spec in &self.states {
@@ -272,7 +274,12 @@ impl LawVisitor for SweepRunner<'_> {
                     warnings,
                 })
             })
-            .collect()
+            .collect::<Result<Vec<StateResult>, String>>()
+            .map(|mut r| {
+                // Reported in ascending order of p.
+                r.sort_by(|a, b| a.prepared.tensors.p.total_cmp(&b.prepared.tensors.p));
+                r
+            })
     }
 }
 
@@ -481,7 +488,12 @@ pub fn run(args: &TableArgs) -> Result<(), String> {
 type StateColumn = (String, &'static str, String, Vec<f64>);
 
 fn state_columns(results: &[StateResult], summaries: &[Vec<PathSummary>]) -> Vec<StateColumn> {
-    let mut cols: Vec<StateColumn> = Vec::new();
+    let mut cols: Vec<StateColumn> = vec![(
+        "state".into(),
+        "1",
+        "row index (ascending p)".into(),
+        (0..results.len()).map(|k| k as f64).collect(),
+    )];
     let mut add =
         |name: &str, unit: &'static str, meaning: &str, f: &dyn Fn(&StateResult) -> f64| {
             cols.push((
@@ -491,9 +503,6 @@ fn state_columns(results: &[StateResult], summaries: &[Vec<PathSummary>]) -> Vec
                 results.iter().map(f).collect(),
             ));
         };
-    add("state", "1", "state index", &|r| {
-        results.iter().position(|x| std::ptr::eq(x, r)).unwrap() as f64
-    });
     add(
         "target_pressure",
         "stress",
@@ -665,13 +674,11 @@ fn write(sweep: &SweepScene, results: &[StateResult], out: &Path) -> Result<(), 
     let col = |n: &str| cols.iter().find(|c| c.0 == n).map(|c| c.3.clone());
     let phi = col("phi").unwrap();
     let p = col("p").unwrap();
-    let by_pressure: Vec<usize> = (0..results.len()).collect();
-    let pick = |v: &[f64]| by_pressure.iter().map(|&i| v[i]).collect::<Vec<_>>();
-    let pressure_fit = maybe_fit(Model::JammingPressure, &pick(&phi), &pick(&p));
+    let pressure_fit = maybe_fit(Model::JammingPressure, &phi, &p);
     let coordination_fit = maybe_fit(
         Model::Coordination,
-        &pick(&phi),
-        &pick(&col("coordination_corrected").unwrap()),
+        &phi,
+        &col("coordination_corrected").unwrap(),
     );
     let bulk_modulus_fit = col("bulk_modulus").and_then(|k| maybe_fit(Model::PowerLaw, &p, &k));
     let shear_modulus_fit = col("shear_modulus").and_then(|g| maybe_fit(Model::PowerLaw, &p, &g));
@@ -869,17 +876,19 @@ fn report(
             ],
         });
     }
+    let labels: Vec<(String, String)> = results
+        .iter()
+        .map(|r| (r.spec.label(), format!("{} fit", r.spec.label())))
+        .collect();
     if let Some(stage) = sweep.sweep.paths.first() {
         let mut curves = Vec::new();
-        for (r, s) in results
-            .iter()
-            .zip(params.paths.iter().step_by(sweep.sweep.paths.len()))
-        {
+        let first_path = params.paths.iter().step_by(sweep.sweep.paths.len());
+        for ((r, s), (dem, fit)) in results.iter().zip(first_path).zip(&labels) {
             let c = self::curves(stage, &r.paths[0]);
             let qp: Vec<f64> = r.paths[0].iter().map(|x| x.tensors.stress_ratio).collect();
-            curves.push(("DEM", points(&c.deviatoric, &qp)));
+            curves.push((dem.as_str(), points(&c.deviatoric, &qp)));
             curves.push((
-                "saturation fit",
+                fit.as_str(),
                 model_curve(&s.stress_ratio_fit, &c.deviatoric),
             ));
         }

@@ -115,28 +115,28 @@ def oedometric(law, path, label):
     fixed = np.unique(np.concatenate([sides, bottom, top]))
     sigma = s0.copy()
     err_z, err_x = 0.0, 0.0
-    u_total = np.zeros(basis.N)
+
+    def strain_increment(d, dez):
+        """The FEM solution for a top displacement dez (the block is 1 high): its
+        (homogeneous) strain increment, Mandel."""
+        du = np.zeros(basis.N)
+        du[top] = dez
+        du = solve(*condense(stiffness(d), np.zeros(basis.N), x=du, D=fixed))
+        g = basis.interpolate(du).grad
+        exz = float(np.mean(0.5 * (g[0, 1] + g[1, 0])))
+        return np.array([float(np.mean(g[0, 0])), 0.0, float(np.mean(g[1, 1])),
+                         0.0, math.sqrt(2.0) * exz, 0.0])
+
+    p_of = lambda s: -np.mean(s[:3])
     for k in range(1, len(ez)):
-        # Sub-steps: midpoint rule in p, second order in the increment.
         sub = 4
         for _ in range(sub):
-            de = (ez[k] - ez[k - 1]) / sub
-            # Predictor with D at the start, corrector with D at the midpoint.
-            d_mid = law.tangent(-np.mean(sigma[:3]))
-            for _ in range(2):
-                du = np.zeros(basis.N)
-                du[top] = de  # the block is 1 high: Δu_z = Δε_zz
-                du = solve(*condense(stiffness(d_mid), np.zeros(basis.N), x=du, D=fixed))
-                eps = basis.interpolate(du).grad
-                # Homogeneous: every quadrature point has the same strain increment.
-                dez = float(np.mean(eps[1, 1]))
-                dex = float(np.mean(eps[0, 0]))
-                dexz = float(np.mean(0.5 * (eps[0, 1] + eps[1, 0])))
-                de_m = np.array([dex, 0.0, dez, 0.0, math.sqrt(2.0) * dexz, 0.0])
-                s_end = sigma + law.tangent(-np.mean(sigma[:3])) @ de_m
-                d_mid = law.tangent(-np.mean((0.5 * (sigma + s_end))[:3]))
-            sigma = sigma + d_mid @ de_m
-            u_total += du
+            dez = (ez[k] - ez[k - 1]) / sub
+            # Midpoint rule in p: predictor with D at the start, then D at the midpoint.
+            d0 = law.tangent(p_of(sigma))
+            predicted = sigma + d0 @ strain_increment(d0, dez)
+            d_mid = law.tangent(p_of(0.5 * (sigma + predicted)))
+            sigma = sigma + d_mid @ strain_increment(d_mid, dez)
         dem_z = path["stress_zz"][k]
         dem_x = 0.5 * (path["stress_xx"][k] + path["stress_yy"][k])
         fem_x = 0.5 * (sigma[0] + sigma[1])
@@ -152,7 +152,6 @@ def footing(law, p0, out_png):
     width, depth, half_b = 4.0, 2.0, 0.25
     mesh = MeshQuad.init_tensor(np.linspace(0, width, 33), np.linspace(0, depth, 17))
     basis = Basis(mesh, ElementVector(ElementQuad1()))
-    nel, nqp = basis.X.shape[-1], mesh.nelements
     shape = basis.interpolate(np.zeros(basis.N)).grad.shape[2:]
     # Stress at the quadrature points: (xx, zz, xz, yy), initially isotropic −p0.
     sig = np.zeros((4,) + shape)
@@ -243,7 +242,6 @@ def footing(law, p0, out_png):
         grad = basis.interpolate(u + du).grad - basis.interpolate(u).grad
         sig, _ = update(sig, grad)
         u += du
-        rates = [math.log10(h) for h in history if h > 0]
         print(f"footing increment {n}: Newton residuals " + " ".join(f"{h:.1e}" for h in history))
     # Footing load: the reaction under the footing per unit length.
     r = asm(internal, basis, s0=(sig - s_init)[0], s1=(sig - s_init)[1], s2=(sig - s_init)[2])
