@@ -34,6 +34,11 @@ MANDEL = ["xx", "yy", "zz", "yz", "xz", "xy"]
 IN_PLANE = [0, 2, 4]
 
 
+def plane(e):
+    """In-plane Mandel components (xx, zz, √2 xz) of a 2D symmetric-gradient field."""
+    return [e[0, 0], e[1, 1], math.sqrt(2.0) * e[0, 1]]
+
+
 def read_csv(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
@@ -100,9 +105,7 @@ def oedometric(law, path, label):
 
         @BilinearForm
         def a(u, v, w):
-            eu, ev = sym_grad(u), sym_grad(v)
-            vu = [eu[0, 0], eu[1, 1], math.sqrt(2.0) * eu[0, 1]]
-            vv = [ev[0, 0], ev[1, 1], math.sqrt(2.0) * ev[0, 1]]
+            vu, vv = plane(sym_grad(u)), plane(sym_grad(v))
             return sum(c[i, j] * vu[j] * vv[i] for i in range(3) for j in range(3))
 
         return asm(a, basis)
@@ -204,9 +207,7 @@ def footing(law, p0, out_png):
 
     @BilinearForm
     def tangent(u, v, w):
-        eu, ev = sym_grad(u), sym_grad(v)
-        vu = [eu[0, 0], eu[1, 1], math.sqrt(2.0) * eu[0, 1]]
-        vv = [ev[0, 0], ev[1, 1], math.sqrt(2.0) * ev[0, 1]]
+        vu, vv = plane(sym_grad(u)), plane(sym_grad(v))
         cw = [[w[f"c{i}{j}"] for j in range(3)] for i in range(3)]
         return sum(cw[i][j] * vu[j] * vv[i] for i in range(3) for j in range(3))
 
