@@ -333,6 +333,10 @@ impl<L: Friction> Experiment<L> {
     /// acts only here.
     pub fn prepare(&mut self, progress: &mut ProgressFn) -> Result<(), String> {
         let prep = self.scene.preparation.clone();
+        // The preparation's friction, also when a state that was tested is prepared again.
+        self.sys
+            .law_mut()
+            .set_friction(prep.friction, prep.friction);
         let t_c = self.t_c();
         let rate = prep.rate / t_c;
         let mut servo = self.servo(rate);

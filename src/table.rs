@@ -16,7 +16,7 @@ use crate::control::{stage_control, SLOTS};
 use crate::element::{with_law, Experiment, Friction, LawVisitor, Row};
 use crate::fit::{fit, Fit, Model};
 use crate::output::{atomically, Table};
-use crate::probe::{probe, ProbeSpec, Tangent};
+use crate::probe::{probe, Moduli, ProbeSpec, Tangent};
 use crate::scene::{invalid, Path as LoadPath, Scene, Stage};
 use crate::{plot, series};
 use grainlaw_cg::invariants::{deviator, sym};
@@ -215,14 +215,12 @@ impl LawVisitor for SweepRunner<'_> {
         // The states are prepared one from the other (see `SweepScene::states`), so
         // that p(φ) and C*(φ) are those of one packing on one branch.
         let mut prepared: Vec<Experiment<L>> = Vec::new();
-        let prep_mu = self.sweep.base.preparation.friction;
         for &spec in &self.states {
             let scene = self.sweep.scene(spec);
             let mut exp = match prepared.last() {
                 Some(prev) => {
                     let mut e = prev.clone();
                     e.scene = scene;
-                    e.sys.law_mut().set_friction(prep_mu, prep_mu);
                     e.rows.clear();
                     e.stages.clear();
                     e
@@ -555,52 +553,78 @@ fn state_columns(results: &[StateResult], summaries: &[Vec<PathSummary>]) -> Vec
         );
     }
     if results.iter().all(|r| r.tangent.is_some()) {
-        let t = |r: &StateResult| r.tangent.clone().unwrap();
-        add(
-            "bulk_modulus",
-            "stress",
-            "elastic K = 1ᵀD1/9 (probe, with reversal)",
-            &|r| t(r).elastic_moduli.bulk,
-        );
-        add(
-            "shear_modulus",
-            "stress",
-            "elastic G = (tr D − 3K)/10",
-            &|r| t(r).elastic_moduli.shear,
-        );
-        add(
-            "coupling",
-            "1",
-            "volumetric–deviatoric coupling |P_dev D m|/|D m|",
-            &|r| t(r).elastic_moduli.coupling,
-        );
-        add(
-            "asymmetry",
-            "1",
-            "|D − Dᵀ|/|D| of the elastic tangent",
-            &|r| t(r).elastic_moduli.asymmetry,
-        );
-        add("tangent_anisotropy", "1", "|D − D_iso(K,G)|/|D|", &|r| {
-            t(r).elastic_moduli.anisotropy
-        });
-        add(
-            "min_eigenvalue",
-            "stress",
-            "smallest eigenvalue of sym(D)",
-            &|r| t(r).elastic_moduli.min_eigenvalue,
-        );
-        add(
-            "loading_bulk_modulus",
-            "stress",
-            "K of the loading tangent",
-            &|r| t(r).loading_moduli.bulk,
-        );
-        add(
-            "loading_shear_modulus",
-            "stress",
-            "G of the loading tangent",
-            &|r| t(r).loading_moduli.shear,
-        );
+        fn t(r: &StateResult) -> &Tangent {
+            r.tangent.as_ref().expect("every state was probed")
+        }
+        type Of = fn(&Moduli) -> f64;
+        let moduli: [(&str, &'static str, &str, bool, Of); 8] = [
+            (
+                "bulk_modulus",
+                "stress",
+                "elastic K = 1ᵀD1/9 (probe, with reversal)",
+                true,
+                |m| m.bulk,
+            ),
+            (
+                "shear_modulus",
+                "stress",
+                "elastic G = (tr D − 3K)/10",
+                true,
+                |m| m.shear,
+            ),
+            (
+                "coupling",
+                "1",
+                "volumetric–deviatoric coupling |P_dev D m|/|D m|",
+                true,
+                |m| m.coupling,
+            ),
+            (
+                "asymmetry",
+                "1",
+                "|D − Dᵀ|/|D| of the elastic tangent",
+                true,
+                |m| m.asymmetry,
+            ),
+            (
+                "tangent_anisotropy",
+                "1",
+                "|D − D_iso(K,G)|/|D|",
+                true,
+                |m| m.anisotropy,
+            ),
+            (
+                "min_eigenvalue",
+                "stress",
+                "smallest eigenvalue of sym(D)",
+                true,
+                |m| m.min_eigenvalue,
+            ),
+            (
+                "loading_bulk_modulus",
+                "stress",
+                "K of the loading tangent",
+                false,
+                |m| m.bulk,
+            ),
+            (
+                "loading_shear_modulus",
+                "stress",
+                "G of the loading tangent",
+                false,
+                |m| m.shear,
+            ),
+        ];
+        for (name, unit, meaning, elastic, of) in moduli {
+            add(name, unit, meaning, &move |r| {
+                let tg = t(r);
+                of(if elastic {
+                    &tg.elastic_moduli
+                } else {
+                    &tg.loading_moduli
+                })
+            });
+        }
         for (prefix, which) in [("D", true), ("D_loading", false)] {
             for i in 0..6 {
                 for j in 0..6 {
@@ -776,16 +800,18 @@ fn write_netcdf(
             )
             .map_err(e)?;
             g.put_values(&grid, ..).map_err(e)?;
+            let drives: Vec<Vec<f64>> = results
+                .iter()
+                .map(|r| curves(stage, &r.paths[k]).drive)
+                .collect();
             for c in series_cols
                 .iter()
                 .filter(|c| c.name != "stage" && c.name != "step")
             {
                 let mut data = Vec::with_capacity(results.len() * GRID);
-                for r in results {
-                    let rows = &r.paths[k];
-                    let cv = curves(stage, rows);
-                    let ys: Vec<f64> = rows.iter().map(|row| (c.value)(row)).collect();
-                    data.extend(grid.iter().map(|&x| interpolate(&cv.drive, &ys, x)));
+                for (r, drive) in results.iter().zip(&drives) {
+                    let ys: Vec<f64> = r.paths[k].iter().map(|row| (c.value)(row)).collect();
+                    data.extend(grid.iter().map(|&x| interpolate(drive, &ys, x)));
                 }
                 let mut v = file
                     .add_variable::<f64>(&format!("{name}_{}", c.name), &["state", "strain"])

@@ -17,19 +17,24 @@ fn fresh_dir(name: &str) -> std::path::PathBuf {
     dir
 }
 
-/// `grainlaw run` of the scene `text` written into a fresh folder: the folder, and the
-/// command (quiet, output in FOLDER/out) ready to run.
-fn run_command(name: &str, text: &str) -> (std::path::PathBuf, Command) {
+/// `grainlaw SUBCOMMAND FILE --out FOLDER/out --quiet` with `text` written to
+/// FOLDER/FILE in a fresh folder: the folder, and the command ready to run.
+fn command(subcommand: &str, file: &str, name: &str, text: &str) -> (std::path::PathBuf, Command) {
     let dir = fresh_dir(name);
-    let scene = dir.join("scene.toml");
-    std::fs::write(&scene, text).unwrap();
+    let input = dir.join(file);
+    std::fs::write(&input, text).unwrap();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_grainlaw"));
-    cmd.arg("run")
-        .arg(&scene)
+    cmd.arg(subcommand)
+        .arg(&input)
         .arg("--out")
         .arg(dir.join("out"))
         .arg("--quiet");
     (dir, cmd)
+}
+
+/// `grainlaw run` of the scene `text`.
+fn run_command(name: &str, text: &str) -> (std::path::PathBuf, Command) {
+    command("run", "scene.toml", name, text)
 }
 
 /// `collide --json` prints one object `{"measured": {...}, "analytic": {...}}` with the
@@ -365,17 +370,9 @@ strain = 2e-3
 until = "q/p >= 0.3"
 "#;
 
+/// `grainlaw table` of the sweep `text`.
 fn table_command(name: &str, text: &str) -> (std::path::PathBuf, Command) {
-    let dir = fresh_dir(name);
-    let sweep = dir.join("sweep.toml");
-    std::fs::write(&sweep, text).unwrap();
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_grainlaw"));
-    cmd.arg("table")
-        .arg(&sweep)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--quiet");
-    (dir, cmd)
+    command("table", "sweep.toml", name, text)
 }
 
 /// `grainlaw table` writes its four outputs and the path tables (issue 5, item 3):
