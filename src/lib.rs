@@ -1,19 +1,20 @@
 //! grainlaw: DEM element tests, coarse graining and constitutive tables for granular
-//! materials. This crate holds the command-line front end and the experiment runners;
-//! the engine is `grainlaw-rve`, coarse graining `grainlaw-cg`.
+//! materials. This crate is laid out along the data flow:
+//!
+//! - [`scene`]: what a user asks for (particles, contact law by name, preparation,
+//!   stages), validated before anything runs;
+//! - [`driver`]: one RVE driven along a scene (mixed control, preparation, stages,
+//!   probes), on a type-erased engine so it is compiled once;
+//! - [`analysis`]: fits of constitutive relations;
+//! - [`studies`]: many RVEs at once (the constitutive table of a sweep);
+//! - [`outputs`]: series, NetCDF, VTK and plots, written atomically;
+//! - [`cli`]: the commands, where errors become messages.
+//!
+//! The engine is `grainlaw-rve`, coarse graining `grainlaw-cg`.
 
-pub mod bench;
-pub mod cg;
-pub mod collide;
-pub mod control;
-pub mod element;
-pub mod fit;
-pub mod generate;
-pub mod output;
-pub mod plot;
-pub mod probe;
-pub mod run;
+pub mod analysis;
+pub mod cli;
+pub mod driver;
+pub mod outputs;
 pub mod scene;
-pub mod series;
-pub mod table;
-pub mod vtk;
+pub mod studies;

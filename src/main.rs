@@ -13,23 +13,23 @@ struct Cli {
 enum Command {
     /// Two-sphere collision: measured contact duration, restitution, maximum overlap and
     /// tangential restitution beside their closed forms.
-    Collide(grainlaw::collide::CollideArgs),
+    Collide(grainlaw::cli::collide::CollideArgs),
     /// Speed benchmark of the dense, frictional, polydisperse periodic shear scene,
     /// optionally against LAMMPS in the same session.
-    Bench(grainlaw::bench::BenchArgs),
+    Bench(grainlaw::cli::bench::BenchArgs),
     /// Coarse graining of LAMMPS/LIGGGHTS dumps: stress, fabric, coordination per
     /// timestep into DIR/tensors.csv, and fields into DIR/fields.nc.
-    Cg(grainlaw::cg::CgArgs),
+    Cg(grainlaw::cli::cg::CgArgs),
     /// An element test from a scene file: preparation, load path, series, summary,
     /// VTK and plot in DIR.
-    Run(grainlaw::run::RunArgs),
+    Run(grainlaw::cli::run::RunArgs),
     /// Fit one relation (jamming_pressure, coordination, saturation, power_law) to two
     /// columns of a series; prints the parameters, their uncertainties and the residual.
-    Fit(grainlaw::fit::FitArgs),
+    Fit(grainlaw::cli::fit::FitArgs),
     /// Constitutive tables from a sweep file: RVEs at several states, probed and loaded
     /// along paths in parallel; writes table.csv, paths/*.csv, table.nc, params.json and
     /// report.png in DIR.
-    Table(grainlaw::table::TableArgs),
+    Table(grainlaw::cli::table::TableArgs),
 }
 
 /// Standard output that tolerates a closed pipe (`grainlaw fit … | head`): the
@@ -42,22 +42,22 @@ fn out(text: &str) {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Collide(args) => grainlaw::collide::run(&args)
+        Command::Collide(args) => grainlaw::cli::collide::run(&args)
             .map_err(|e| e.to_string())
             .and_then(|r| {
                 if args.json {
                     let json = serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?;
                     out(&format!("{json}\n"));
                 } else {
-                    out(&grainlaw::collide::table(&r));
+                    out(&grainlaw::cli::collide::table(&r));
                 }
                 Ok(())
             }),
-        Command::Bench(args) => grainlaw::bench::run(&args),
-        Command::Cg(args) => grainlaw::cg::run(&args),
-        Command::Run(args) => grainlaw::run::run(&args),
-        Command::Table(args) => grainlaw::table::run(&args),
-        Command::Fit(args) => grainlaw::fit::run(&args).map(|json| out(&format!("{json}\n"))),
+        Command::Bench(args) => grainlaw::cli::bench::run(&args),
+        Command::Cg(args) => grainlaw::cli::cg::run(&args),
+        Command::Run(args) => grainlaw::cli::run::run(&args),
+        Command::Table(args) => grainlaw::cli::table::run(&args),
+        Command::Fit(args) => grainlaw::cli::fit::run(&args).map(|json| out(&format!("{json}\n"))),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -349,7 +349,8 @@ const SMALL_SWEEP: &str = r#"
 seed = 3
 [particles]
 count = 120
-[contact]
+[contact.tangential]
+model = "coulomb"
 friction = 0.5
 [preparation]
 friction = 0.0

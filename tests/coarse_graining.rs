@@ -6,8 +6,9 @@ use grainlaw_cg::invariants::six;
 use grainlaw_cg::lammps::{self, DumpFormat};
 use grainlaw_cg::tensors::{corrected_coordination, sphere_volume};
 use grainlaw_cg::{Contact, Snapshot, Tensors};
+use grainlaw_rve::contact::MeanPair;
 use grainlaw_rve::packing::Packing;
-use grainlaw_rve::{Options, System};
+use grainlaw_rve::Options;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::path::{Path, PathBuf};
 
@@ -138,14 +139,12 @@ fn rattlers_are_removed_iteratively() {
 fn sheared_packing_snapshot() -> Snapshot {
     let pack = Packing::read_lammps_data(&repo("data/packings/pack_N1000.data.gz"))
         .expect("the packing reads");
-    let mut sys = System::new(
-        pack.particles,
-        pack.cell,
-        grainlaw::bench::lammps_law(),
-        Options::default(),
-    )
-    .unwrap();
-    sys.velocity_gradient = Matrix3::new(0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let pair = MeanPair::of_spheres(0.5, 6.0 / std::f64::consts::PI);
+    let law = grainlaw::cli::bench::lammps_contact().build(&pair).unwrap();
+    let mut sys = law
+        .system(pack.particles, pack.cell, Options::default())
+        .unwrap();
+    sys.set_velocity_gradient(Matrix3::new(0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0));
     sys.run(300).unwrap();
     let s = sys.snapshot();
     assert!(s.contacts.len() > 2000, "a dense packing");

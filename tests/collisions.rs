@@ -2,7 +2,7 @@
 //! (`shared/reference/contact_laws.md`). Each test names its formula and tolerance.
 
 use clap::Parser;
-use grainlaw::collide::{run, CollideArgs, CollideReport};
+use grainlaw::cli::collide::{run, CollideArgs, CollideReport};
 
 #[derive(Parser)]
 struct Cli {
@@ -210,7 +210,7 @@ fn bad_collision_input_is_refused_with_the_field_name() {
     let cli = Cli::try_parse_from(argv).unwrap();
     let err = run(&cli.args).unwrap_err().to_string();
     assert!(
-        err.contains("restitution") && err.contains("1.5") && err.contains("(0, 1]"),
+        err.contains("restitution") && err.contains("1.5") && err.contains("0 < e <= 1"),
         "{err}"
     );
     let cli = Cli::try_parse_from(["collide", "--stiffness=-1"]).unwrap();

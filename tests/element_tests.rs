@@ -6,9 +6,10 @@
 //! and shared through `preparation.load`, and the scenes' strains are shortened; what is
 //! asserted is stated with its source at each test.
 
-use grainlaw::element::Row;
-use grainlaw::run::{run_scene, Outcome};
+use grainlaw::cli::run::{run_scene, Outcome};
+use grainlaw::driver::experiment::Row;
 use grainlaw::scene::{Direction, Path as LoadPath, Scene, Stage};
+use grainlaw_rve::contact::TangentialSpec;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -36,7 +37,7 @@ fn prepare(pressure: f64, count: usize) -> PathBuf {
         let mut s = Scene::default();
         s.particles.count = count;
         s.preparation.pressure = Some(pressure);
-        s.contact.friction = 0.0;
+        s.contact.tangential = TangentialSpec::None(Default::default());
         s.stages = vec![Stage {
             path: LoadPath::Isotropic,
             strain: Some(1e-4),

@@ -24,7 +24,20 @@ fn elastic() -> Composite<LinearSpringDashpot> {
 /// The benchmark's frictional law (LAMMPS gran/hooke/history: kn = 1e5, kt = 2/7 kn,
 /// γn = 200, γt = 100 per unit reduced mass, μ = 0.5).
 fn frictional() -> Composite<LinearSpringDashpot, CoulombSpring> {
-    grainlaw::bench::lammps_law()
+    Composite::with_friction(
+        LinearSpringDashpot {
+            k: 1e5,
+            gamma: 0.0,
+            gamma_per_mass: 200.0,
+        },
+        CoulombSpring {
+            k: 2.0 / 7.0 * 1e5,
+            gamma: 0.0,
+            gamma_per_mass: 100.0,
+            mu_static: 0.5,
+            mu_dynamic: 0.5,
+        },
+    )
 }
 
 /// Dense (φ = 0.64), polydisperse (d ∈ [0.8, 1.2]) elastic frictionless packing,

@@ -1,8 +1,9 @@
 //! Issue 5: the probed tangent, and `grainlaw table` end to end.
 
-use grainlaw::element::{with_law, Experiment, Friction, LawVisitor};
-use grainlaw::probe::{isotropic, probe, Moduli, ProbeSpec};
+use grainlaw::driver::experiment::Experiment;
+use grainlaw::driver::probe::{isotropic, probe, Moduli, ProbeSpec};
 use grainlaw::scene::{Path as LoadPath, Scene, Stage};
+use grainlaw_rve::contact::TangentialSpec;
 use nalgebra::Matrix6;
 use std::sync::{atomic::AtomicBool, Arc};
 
@@ -14,13 +15,10 @@ struct Probed {
     compression_slope: f64,
 }
 
-struct ProbeAndCompress(Scene);
-
-impl LawVisitor for ProbeAndCompress {
-    type Output = Probed;
-    fn visit<L: Friction>(self, law: L) -> Probed {
+fn probe_and_compress(scene: &Scene) -> Probed {
+    {
         let stop = Arc::new(AtomicBool::new(false));
-        let mut exp = Experiment::new(&self.0, law, stop).unwrap();
+        let mut exp = Experiment::new(scene, stop).unwrap();
         exp.prepare(&mut |_, _, _| {}).unwrap();
         let t = probe(&exp, &ProbeSpec::default()).unwrap();
         assert!(t.unrelaxed.is_empty(), "every probe relaxed");
@@ -52,7 +50,7 @@ fn frictionless(seed: u64) -> Scene {
         ..Scene::default()
     };
     s.particles.count = 250;
-    s.contact.friction = 0.0;
+    s.contact.tangential = TangentialSpec::None(Default::default());
     s.preparation.pressure = Some(200.0);
     s.stages = vec![Stage {
         path: LoadPath::Isotropic,
@@ -81,7 +79,7 @@ fn frictionless_probe_tangent_is_isotropic_symmetric_and_matches_compression() {
     let probed: Vec<Probed> = (1..=3)
         .map(|seed| {
             let s = frictionless(seed);
-            with_law(&s, ProbeAndCompress(s.clone()))
+            probe_and_compress(&s)
         })
         .collect();
     let n = probed.len() as f64;

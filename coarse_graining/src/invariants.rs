@@ -6,17 +6,14 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 /// The six independent components in the order of every table: xx yy zz yz xz xy.
 pub const COMPONENTS: [&str; 6] = ["xx", "yy", "zz", "yz", "xz", "xy"];
 
+/// The (row, column) of each of the [`COMPONENTS`]: the one definition of the order, for
+/// the mixed control's slots, the Mandel vectors and every table.
+pub const INDICES: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)];
+
 /// `[xx, yy, zz, yz, xz, xy]` of the symmetric part of `t`.
 pub fn six(t: &Matrix3<f64>) -> [f64; 6] {
     let s = sym(t);
-    [
-        s[(0, 0)],
-        s[(1, 1)],
-        s[(2, 2)],
-        s[(1, 2)],
-        s[(0, 2)],
-        s[(0, 1)],
-    ]
+    INDICES.map(|rc| s[rc])
 }
 
 /// The tensor of six components in the order of [`COMPONENTS`].

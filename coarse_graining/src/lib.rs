@@ -11,4 +11,4 @@ pub mod tensors;
 
 pub use fields::{Fields, Kernel};
 pub use snapshot::{Contact, Snapshot};
-pub use tensors::Tensors;
+pub use tensors::{sphere_mass, sphere_volume, Tensors};

@@ -109,8 +109,17 @@ fn resolve(c: &Contact) -> Option<Resolved> {
     })
 }
 
+/// Volume of a sphere of radius `r`: the one definition in the workspace.
 pub fn sphere_volume(r: f64) -> f64 {
-    4.0 / 3.0 * PI * r * r * r
+    4.0 / 3.0 * PI * r.powi(3)
+}
+
+/// Mass of a sphere of radius `r` and density `density`. Written out rather than as
+/// `density * sphere_volume(r)`: this order of operations is the one every stored
+/// reference result was computed with, and a one-ulp change of the masses makes a
+/// sheared packing diverge (it is chaotic) from its reference.
+pub fn sphere_mass(density: f64, r: f64) -> f64 {
+    density * 4.0 / 3.0 * PI * r.powi(3)
 }
 
 /// Contacts per parallel chunk: the sums are added chunk by chunk in order, so the

@@ -8,10 +8,9 @@
 //! contact points, from the velocities once the spheres have separated.
 
 use crate::cell::Cell;
-use crate::contact::ContactLaw;
 use crate::error::EngineError;
 use crate::particles::Particles;
-use crate::system::{Options, System, TimeStepPolicy};
+use crate::system::{Law, Options, Rve, TimeStepPolicy};
 use nalgebra::Vector3;
 
 /// The set-up of a collision.
@@ -44,10 +43,7 @@ pub struct CollisionMeasurement {
 }
 
 /// Run a collision of two identical spheres with contact law `law`.
-pub fn collide<L: ContactLaw>(
-    law: L,
-    spec: &CollisionSpec,
-) -> Result<CollisionMeasurement, EngineError> {
+pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasurement, EngineError> {
     for (field, v) in [
         ("radius", spec.radius),
         ("density", spec.density),
@@ -86,7 +82,7 @@ pub fn collide<L: ContactLaw>(
     let box_len = 20.0 * r;
     let n = Vector3::new(1.0, 0.0, 0.0);
     let t = Vector3::new(0.0, 1.0, 0.0);
-    let m = spec.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = grainlaw_cg::sphere_mass(spec.density, r);
     let t_c = law.contact_time(0.5 * m, 0.5 * r, spec.normal_speed);
     let dt = t_c / spec.dt_fraction;
     let gap = (2.0 + spec.onset_phase) * dt * spec.normal_speed;
@@ -108,27 +104,27 @@ pub fn collide<L: ContactLaw>(
         ..Options::default()
     };
     let cell = Cell::orthogonal(box_len, box_len, box_len).expect("a cube is a valid cell");
-    let mut sys = System::new(particles, cell, law, options)?;
+    let mut sys = law.system(particles, cell, options)?;
 
-    let overlap = |s: &System<L>| {
-        let p = &s.particles;
+    let overlap = |s: &dyn Rve| {
+        let p = s.particles();
         2.0 * r - (p.x[0] - p.x[1]).norm()
     };
-    let mut prev = overlap(&sys);
+    let mut prev = overlap(&*sys);
     let mut start = None;
     let mut end = None;
     let mut samples: Vec<(f64, f64)> = Vec::new(); // (time, overlap) while in contact
     let max_steps = (200.0 * spec.dt_fraction) as u64 + 100;
     for _ in 0..max_steps {
-        let t0 = sys.time;
+        let t0 = sys.time();
         sys.step()?;
-        let d = overlap(&sys);
+        let d = overlap(&*sys);
         if start.is_none() && d > 0.0 {
             start = Some(t0 + dt * (-prev) / (d - prev));
         }
         if start.is_some() {
             if d > 0.0 {
-                samples.push((sys.time, d));
+                samples.push((sys.time(), d));
             } else {
                 end = Some(t0 + dt * prev / (prev - d));
                 break;
@@ -138,14 +134,15 @@ pub fn collide<L: ContactLaw>(
     }
     let (Some(t_start), Some(t_end)) = (start, end) else {
         return Err(EngineError::Unstable {
-            step: sys.counters.steps,
+            step: sys.counters().steps,
             what: "the spheres did not separate within 200 contact durations (overdamped or adhesive law?)".into(),
         });
     };
     // The last contact impulse is split over two half kicks: read the velocities once
     // the spheres have flown freely for a full step.
-    sys.run(2)?;
-    let p = &sys.particles;
+    sys.step()?;
+    sys.step()?;
+    let p = sys.particles();
     let v_rel_after = p.v[0] - p.v[1];
     // Against the line of centres at parting: a tangential impact turns it slightly.
     let n_end = (p.x[0] - p.x[1]).normalize();

@@ -33,7 +33,7 @@ impl Particles {
 
     /// Add a solid sphere at rest.
     pub fn push(&mut self, x: Vector3<f64>, radius: f64, density: f64) {
-        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        let mass = grainlaw_cg::sphere_mass(density, radius);
         self.push_with_mass(x, radius, mass);
     }
 
@@ -55,7 +55,7 @@ impl Particles {
     }
 
     pub fn volume(&self, i: usize) -> f64 {
-        4.0 / 3.0 * std::f64::consts::PI * self.radius[i].powi(3)
+        grainlaw_cg::sphere_volume(self.radius[i])
     }
 
     /// Total volume of the spheres.

@@ -4,14 +4,30 @@
 //! whose force is a constant zero, so after inlining the compiler removes it from the
 //! kernel: a scene pays only for the physics it uses.
 //!
+//! Each law lives in one file beside its spec (the scene's `[contact.SLOT]` table: its
+//! fields, their validation and how the law is built for the mean pair); the
+//! [`registry`] names every law of every slot in one line, and the dispatch that turns
+//! a [`ContactSpec`] into a monomorphised kernel grows by addition, one arm per law.
+//!
 //! Conventions: the normal `n` points from `j` to `i`; forces and torques are those on
 //! `i` unless named otherwise; the overlap `δ = r_i + r_j − |r_ij| > 0` in contact.
 
-mod normal;
-mod tangential;
+mod error;
+pub mod normal;
+mod registry;
+mod spec;
+pub mod tangential;
+pub mod torque;
 
-pub use normal::{Hertz, LinearSpringDashpot, NormalForce, NormalLaw};
-pub use tangential::{CoulombSpring, Frictionless, TangentialLaw};
+pub use error::ContactError;
+pub use normal::{Hertz, HertzSpec, LinearSpec, LinearSpringDashpot, NormalForce, NormalLaw};
+pub use registry::{
+    ContactSpec, NormalSpec, NormalVisitor, RollingSpec, RollingVisitor, TangentialSpec,
+    TangentialVisitor, TorsionSpec, TorsionVisitor,
+};
+pub use spec::{ClosedForm, Dashpot, LawSpec, MeanPair, PartContext, Scale};
+pub use tangential::{CoulombSpec, CoulombSpring, Frictionless, TangentialLaw};
+pub use torque::{NoTorque, TorqueLaw};
 
 use nalgebra::Vector3;
 use std::fmt::Debug;
@@ -73,35 +89,40 @@ pub struct PairForce {
     pub torque_j: Vector3<f64>,
 }
 
-/// Rolling and torsion resistance: torques from the relative rotation, added to both
-/// particles. The lecture's laws arrive with the next engine issue; a scene without
-/// them uses [`NoTorque`].
-pub trait TorqueLaw: Copy + Send + Sync + Debug + 'static {
+/// What every part of a law (normal, tangential, rolling, torsion) has: its history,
+/// its stored energy, and the coefficients a stage may change. One signature across
+/// slots, so the composite adds them up part by part.
+pub trait Part: Copy + Send + Sync + Debug + 'static {
+    /// Per-contact state that must survive neighbour-list rebuilds.
     type History: Copy + Default + Send + Sync + Debug + PartialEq;
-    /// Torque on i from the contact (the torque on j is its negative).
-    fn torque(
-        &self,
-        s: &ContactState,
-        normal: &NormalForce,
-        h: &mut Self::History,
-        dt: f64,
-    ) -> Vector3<f64>;
+
+    /// Elastic energy stored in the contact by this part.
     fn energy(&self, _s: &ContactState, _h: &Self::History) -> f64 {
         0.0
     }
-}
 
-/// No rolling or torsion resistance: zero-sized, removed by the compiler.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct NoTorque;
+    /// Whether this part's force at touching (δ → 0⁺) is non-zero (a dashpot that does
+    /// not vanish there): the kernel then corrects the impulses at touching and parting.
+    fn jumps_at_touch(&self) -> bool {
+        false
+    }
 
-impl TorqueLaw for NoTorque {
-    type History = ();
-    #[inline(always)]
-    fn torque(&self, _: &ContactState, _: &NormalForce, _: &mut (), _: f64) -> Vector3<f64> {
-        Vector3::zeros()
+    /// Names of the coefficients a stage may change (`[stage.contact.SLOT]`), with
+    /// their valid ranges. Coefficients that set the time scale (stiffness, mass) are
+    /// not among them: the time step is chosen once.
+    fn coefficients(&self) -> &'static [(&'static str, &'static str)] {
+        &[]
+    }
+
+    /// Change coefficient `name` (one of [`Part::coefficients`]) to `value`; the range
+    /// was checked by the caller against the valid range it names.
+    fn set(&mut self, _name: &str, _value: f64) -> Result<(), ContactError> {
+        Ok(())
     }
 }
+
+/// The slots of a composite law, in the order of the scene's `[contact.SLOT]` tables.
+pub const SLOTS: [&str; 4] = ["normal", "tangential", "rolling", "torsion"];
 
 /// A complete contact law as the kernel sees it.
 pub trait ContactLaw: Clone + Send + Sync + Debug + 'static {
@@ -117,13 +138,35 @@ pub trait ContactLaw: Clone + Send + Sync + Debug + 'static {
     /// scale the integrator must resolve).
     fn contact_time(&self, m_red: f64, r_eff: f64, speed: f64) -> f64;
 
-    /// How far beyond touching (`|r_ij| < r_i + r_j + reach`) the law still acts.
-    fn reach(&self) -> f64 {
+    /// How far beyond touching (`|r_ij| < r_i + r_j + reach`) a contact between radii
+    /// `r_i`, `r_j` with history `h` still acts; zero for laws that end at touching.
+    #[inline(always)]
+    fn reach(&self, _radius_i: f64, _radius_j: f64, _h: &Self::History) -> f64 {
+        0.0
+    }
+
+    /// The largest [`ContactLaw::reach`] of any pair with radii up to `max_radius` and
+    /// any history: what the neighbour search must cover.
+    fn max_reach(&self, _max_radius: f64) -> f64 {
         0.0
     }
 
     /// Whether the force is discontinuous at touching (δ = 0).
     fn jumps_at_touch(&self) -> bool;
+
+    /// The normal stiffness scale of the mean pair: the time-step and servo scale.
+    fn stiffness_scale(&self, pair: &MeanPair) -> f64;
+
+    /// The `slot.name` coefficients a stage may change, with their valid ranges.
+    fn coefficients(&self) -> Vec<(String, &'static str)>;
+
+    /// Change coefficient `name` of `slot` (see [`ContactLaw::coefficients`]).
+    fn set(&mut self, slot: &str, name: &str, value: f64) -> Result<(), ContactError>;
+
+    /// Closed forms of a two-sphere collision, where they exist.
+    fn closed_form(&self, _m_red: f64, _r_eff: f64, _v_n: f64, _v_t: f64) -> ClosedForm {
+        ClosedForm::default()
+    }
 }
 
 /// The composition of a normal, a tangential, a rolling and a torsion part.
@@ -137,12 +180,7 @@ pub struct Composite<N, T = Frictionless, R = NoTorque, O = NoTorque> {
 
 impl<N: NormalLaw> Composite<N> {
     pub fn normal_only(normal: N) -> Self {
-        Composite {
-            normal,
-            tangential: Frictionless,
-            rolling: NoTorque,
-            torsion: NoTorque,
-        }
+        Composite::with_friction(normal, Frictionless {})
     }
 }
 
@@ -151,8 +189,8 @@ impl<N: NormalLaw, T: TangentialLaw> Composite<N, T> {
         Composite {
             normal,
             tangential,
-            rolling: NoTorque,
-            torsion: NoTorque,
+            rolling: NoTorque {},
+            torsion: NoTorque {},
         }
     }
 }
@@ -164,6 +202,23 @@ pub struct CompositeHistory<NH, TH, RH, OH> {
     pub tangential: TH,
     pub rolling: RH,
     pub torsion: OH,
+}
+
+/// Set coefficient `name` of one part after checking it is one of the part's.
+fn set_part<P: Part>(part: &mut P, slot: &str, name: &str, value: f64) -> Result<(), ContactError> {
+    if !part.coefficients().iter().any(|(n, _)| *n == name) {
+        return Err(ContactError::UnknownCoefficient {
+            slot: slot.to_string(),
+            name: name.to_string(),
+            valid: part
+                .coefficients()
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    part.set(name, value)
 }
 
 impl<N, T, R, O> ContactLaw for Composite<N, T, R, O>
@@ -192,7 +247,7 @@ where
 
     fn energy(&self, s: &ContactState, h: &Self::History) -> f64 {
         self.normal.energy(s, &h.normal)
-            + self.tangential.energy(&h.tangential)
+            + self.tangential.energy(s, &h.tangential)
             + self.rolling.energy(s, &h.rolling)
             + self.torsion.energy(s, &h.torsion)
     }
@@ -201,7 +256,63 @@ where
         self.normal.contact_time(m_red, r_eff, speed)
     }
 
+    #[inline(always)]
+    fn reach(&self, radius_i: f64, radius_j: f64, h: &Self::History) -> f64 {
+        self.normal.reach(radius_i, radius_j, &h.normal)
+    }
+
+    fn max_reach(&self, max_radius: f64) -> f64 {
+        self.normal.max_reach(max_radius)
+    }
+
     fn jumps_at_touch(&self) -> bool {
-        self.normal.jumps_at_touch() || self.tangential.jumps_at_touch()
+        self.normal.jumps_at_touch()
+            || self.tangential.jumps_at_touch()
+            || self.rolling.jumps_at_touch()
+            || self.torsion.jumps_at_touch()
+    }
+
+    fn stiffness_scale(&self, pair: &MeanPair) -> f64 {
+        self.normal.scale(pair).stiffness
+    }
+
+    fn coefficients(&self) -> Vec<(String, &'static str)> {
+        let parts: [&'static [(&'static str, &'static str)]; 4] = [
+            self.normal.coefficients(),
+            self.tangential.coefficients(),
+            self.rolling.coefficients(),
+            self.torsion.coefficients(),
+        ];
+        SLOTS
+            .iter()
+            .zip(parts)
+            .flat_map(|(slot, names)| {
+                names
+                    .iter()
+                    .map(move |(name, valid)| (format!("{slot}.{name}"), *valid))
+            })
+            .collect()
+    }
+
+    fn set(&mut self, slot: &str, name: &str, value: f64) -> Result<(), ContactError> {
+        match slot {
+            "normal" => set_part(&mut self.normal, slot, name, value),
+            "tangential" => set_part(&mut self.tangential, slot, name, value),
+            "rolling" => set_part(&mut self.rolling, slot, name, value),
+            "torsion" => set_part(&mut self.torsion, slot, name, value),
+            _ => Err(ContactError::UnknownCoefficient {
+                slot: slot.to_string(),
+                name: name.to_string(),
+                valid: SLOTS.join(", "),
+            }),
+        }
+    }
+
+    fn closed_form(&self, m_red: f64, r_eff: f64, v_n: f64, v_t: f64) -> ClosedForm {
+        let mut c = self.normal.closed_form(m_red, r_eff, v_n);
+        c.tangential_restitution =
+            self.tangential
+                .restitution_closed_form(&self.normal, m_red, v_n, v_t);
+        c
     }
 }

@@ -1,0 +1,234 @@
+//! Luding's hysteretic elasto-plastic adhesive normal law (Walton & Braun 1986; Luding,
+//! "Cohesive, frictional powders: contact models for tension", Granular Matter 10,
+//! 2008; MercuryDPM's `LinearPlasticViscoelasticNormalSpecies`).
+//!
+//! ```text
+//! f_hys = k1 δ            virgin loading        (k2 (δ − δ0) ≥ k1 δ)
+//!       = k2 (δ − δ0)     un- and reloading     (k1 δ > k2 (δ − δ0) > −kc δ)
+//!       = −kc δ           adhesive branch       (k2 (δ − δ0) ≤ −kc δ)
+//! f_n   = f_hys + γ δ̇,    δ0 = (1 − k1/k2) δ_max
+//! k2(δ_max) = k1 + (k̂2 − k1) δ_max/δ*  below δ* = k̂2/(k̂2 − k1) φ_f a12, k̂2 above
+//! ```
+//! δ_max (history) grows on virgin loading up to δ*, beyond which the law is elastic on
+//! the k̂2 branch (no more plastic work, as in MercuryDPM and YADE); on the adhesive
+//! branch it is reset so that a reloading k2 line starts there,
+//! δ_max = (k2 + kc)/(k2 − k1) δ. Without `plastic_flow_depth` φ_f, k2 = k̂2 throughout.
+//! The Coulomb limit of friction uses the adhesion-augmented load f_n + kc δ.
+//!
+//! Scene table `[contact.normal] model = "hysteretic"`: `loading_stiffness` k1
+//! (default 5e4), `unloading_stiffness` k̂2 (default 1e5, > k1), `adhesion_stiffness` kc
+//! (default 0), `plastic_flow_depth` φ_f (optional, > 0), and a dashpot `damping` γ or
+//! `damping_per_mass` γ/m_red (default none).
+
+use super::super::error::{check, positive, ContactError};
+use super::super::spec::{ClosedForm, Dashpot, LawSpec, MeanPair, Scale};
+use super::super::{ContactState, Part};
+use super::{NormalForce, NormalLaw};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hysteretic {
+    /// k1, virgin loading.
+    pub k1: f64,
+    /// k̂2, un-/reloading (its largest value when it grows with δ_max).
+    pub k2: f64,
+    /// kc, the adhesive branch.
+    pub kc: f64,
+    /// φ_f, the plastic-flow depth as a fraction of a12 (`None`: constant k2).
+    pub phi_f: Option<f64>,
+    pub dashpot: Dashpot,
+}
+
+/// The history of a hysteretic contact: the largest overlap reached (reset on the
+/// adhesive branch), which sets the plastic overlap δ0.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlasticHistory {
+    pub max_overlap: f64,
+}
+
+impl Hysteretic {
+    /// δ* of a contact with a12 (the plastic-flow limit; infinite for a constant k2).
+    fn flow_limit(&self, a12: f64) -> f64 {
+        match self.phi_f {
+            Some(phi_f) => self.k2 / (self.k2 - self.k1) * phi_f * a12,
+            None => f64::INFINITY,
+        }
+    }
+
+    /// k2(δ_max).
+    fn unloading_stiffness(&self, max_overlap: f64, flow_limit: f64) -> f64 {
+        if max_overlap >= flow_limit {
+            self.k2
+        } else {
+            self.k1 + (self.k2 - self.k1) * max_overlap / flow_limit
+        }
+    }
+
+    /// The plastic overlap δ0 = (1 − k1/k2) δ_max of a contact with history `h`.
+    pub fn plastic_overlap(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
+        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.a12()));
+        (1.0 - self.k1 / k2) * h.max_overlap
+    }
+}
+
+impl Part for Hysteretic {
+    type History = PlasticHistory;
+
+    /// The energy recoverable by unloading along the current k2 line to zero force,
+    /// ½ k2 (δ − δ0)² (on the adhesive branch, the work to pull the pair apart along it,
+    /// ½ kc δ², counted negative: it is released, not stored, when the contact opens).
+    fn energy(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
+        let d = s.overlap;
+        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.a12()));
+        let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
+        let f = k2 * (d - d0);
+        if f > -self.kc * d {
+            0.5 * k2 * (d - d0) * (d - d0)
+        } else {
+            -0.5 * self.kc * d * d
+        }
+    }
+
+    fn jumps_at_touch(&self) -> bool {
+        self.dashpot != Dashpot::default()
+    }
+}
+
+impl NormalLaw for Hysteretic {
+    #[inline(always)]
+    fn force(&self, s: &ContactState, h: &mut PlasticHistory) -> NormalForce {
+        let d = s.overlap;
+        let limit = self.flow_limit(s.a12());
+        if d > h.max_overlap && h.max_overlap < limit {
+            h.max_overlap = d.min(limit);
+        }
+        let k2 = self.unloading_stiffness(h.max_overlap, limit);
+        let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
+        let mut f = k2 * (d - d0);
+        if f <= -self.kc * d {
+            f = -self.kc * d;
+            h.max_overlap = (k2 + self.kc) / (k2 - self.k1) * d;
+        }
+        let total = f + self.dashpot.of(s.m_red) * s.overlap_rate;
+        NormalForce {
+            force: total,
+            friction_load: (total + self.kc * d).max(0.0),
+        }
+    }
+
+    /// The elastic half period on the stiffest branch, π sqrt(m/k̂2): the time step
+    /// must resolve unloading.
+    fn contact_time(&self, m_red: f64, _r_eff: f64, _speed: f64) -> f64 {
+        std::f64::consts::PI * (m_red / self.k2).sqrt()
+    }
+
+    fn scale(&self, _pair: &MeanPair) -> Scale {
+        Scale {
+            stiffness: self.k2,
+            dashpot: self.dashpot,
+        }
+    }
+
+    /// Without adhesion, dashpot or k2(δ_max), a collision at speed v: loading on k1 to
+    /// δ_max = v sqrt(m/k1), unloading on k2 to δ0 = (1 − k1/k2) δ_max and leaving at
+    /// e v with e = sqrt(k1/k2); the overlap closes after a free flight δ0/(e v), so it
+    /// lasts π/2 [sqrt(m/k1) + sqrt(m/k2)] + δ0/(e v).
+    fn closed_form(&self, m_red: f64, _r_eff: f64, speed: f64) -> ClosedForm {
+        if self.kc != 0.0 || self.phi_f.is_some() || self.dashpot != Dashpot::default() {
+            return ClosedForm::default();
+        }
+        let e = (self.k1 / self.k2).sqrt();
+        let dmax = speed * (m_red / self.k1).sqrt();
+        let d0 = (1.0 - self.k1 / self.k2) * dmax;
+        let half = std::f64::consts::FRAC_PI_2;
+        ClosedForm {
+            contact_duration: Some(
+                half * ((m_red / self.k1).sqrt() + (m_red / self.k2).sqrt()) + d0 / (e * speed),
+            ),
+            restitution: Some(e),
+            max_overlap: Some(dmax),
+            tangential_restitution: None,
+        }
+    }
+}
+
+/// `[contact.normal] model = "hysteretic"`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HystereticSpec {
+    pub loading_stiffness: f64,
+    pub unloading_stiffness: f64,
+    pub adhesion_stiffness: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plastic_flow_depth: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damping_per_mass: Option<f64>,
+}
+
+impl Default for HystereticSpec {
+    fn default() -> Self {
+        HystereticSpec {
+            loading_stiffness: 5e4,
+            unloading_stiffness: 1e5,
+            adhesion_stiffness: 0.0,
+            plastic_flow_depth: None,
+            damping: None,
+            damping_per_mass: None,
+        }
+    }
+}
+
+impl LawSpec for HystereticSpec {
+    type Law = Hysteretic;
+    type Context = MeanPair;
+
+    fn validate(&self, table: &str) -> Result<(), ContactError> {
+        positive(table, "loading_stiffness", self.loading_stiffness)?;
+        check(
+            self.unloading_stiffness.is_finite()
+                && self.unloading_stiffness > self.loading_stiffness,
+            table,
+            "unloading_stiffness",
+            self.unloading_stiffness,
+            &format!("> loading_stiffness = {} (k̂2 > k1)", self.loading_stiffness),
+        )?;
+        check(
+            self.adhesion_stiffness.is_finite() && self.adhesion_stiffness >= 0.0,
+            table,
+            "adhesion_stiffness",
+            self.adhesion_stiffness,
+            ">= 0, finite",
+        )?;
+        if let Some(phi) = self.plastic_flow_depth {
+            positive(table, "plastic_flow_depth", phi)?;
+        }
+        check(
+            self.damping.is_none() || self.damping_per_mass.is_none(),
+            table,
+            "damping",
+            self.damping.unwrap_or_default(),
+            "one of damping and damping_per_mass",
+        )?;
+        for (field, d) in [("damping", self.damping), ("damping_per_mass", self.damping_per_mass)] {
+            if let Some(d) = d {
+                check(d.is_finite() && d >= 0.0, table, field, d, ">= 0, finite")?;
+            }
+        }
+        Ok(())
+    }
+
+    fn build(&self, _pair: &MeanPair) -> Hysteretic {
+        Hysteretic {
+            k1: self.loading_stiffness,
+            k2: self.unloading_stiffness,
+            kc: self.adhesion_stiffness,
+            phi_f: self.plastic_flow_depth,
+            dashpot: Dashpot {
+                gamma: self.damping.unwrap_or(0.0),
+                gamma_per_mass: self.damping_per_mass.unwrap_or(0.0),
+            },
+        }
+    }
+}

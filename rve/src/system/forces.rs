@@ -1,0 +1,293 @@
+//! The force evaluation: each pair once into a per-pair array, then per-particle sums
+//! in a fixed order; the impulse corrections at touching and parting.
+
+use super::{chunk_len, System};
+use crate::contact::{ContactLaw, ContactState, PairForce};
+use crate::neighbor::{image_vectors, Pair};
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+impl<L: ContactLaw> System<L> {
+    /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
+    /// (zero for the evaluation at set-up).
+    ///
+    /// With several threads the pairs are evaluated in parallel into `pair_force` and
+    /// each particle then sums its own pairs in pair order. With one thread the same
+    /// sums are made by scattering in pair order while evaluating, which adds to every
+    /// particle in exactly the same order: bit-identical, one pass fewer.
+    pub(super) fn compute_forces(&mut self, dt: f64) {
+        let images = image_vectors(&self.cell);
+        let ctx = PairContext {
+            law: &self.law,
+            images: &images,
+            l: self.velocity_gradient,
+            corrected: self.impulse_correction && dt > 0.0,
+            dt,
+        };
+        let p = &mut self.particles;
+        let kin = Kinematics {
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            v_pred: &self.v_pred,
+            w_pred: &self.w_pred,
+            radius: &p.radius,
+            inv_mass: &p.inv_mass,
+        };
+        let nudged = if rayon::current_num_threads() == 1 {
+            let (force, torque) = (&mut p.force, &mut p.torque);
+            force.fill(Vector3::zeros());
+            torque.fill(Vector3::zeros());
+            let mut nudged = false;
+            for ((pair, o), nu) in self
+                .pairs
+                .iter_mut()
+                .zip(&mut self.pair_force)
+                .zip(&mut self.pair_nudge)
+            {
+                nudged |= ctx.evaluate(&kin, pair, o, nu);
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                force[i] += o.force;
+                torque[i] += o.torque_i;
+                force[j] -= o.force;
+                torque[j] += o.torque_j;
+            }
+            nudged
+        } else {
+            let chunk = chunk_len(self.pairs.len());
+            let nudged = self
+                .pairs
+                .par_chunks_mut(chunk)
+                .zip(self.pair_force.par_chunks_mut(chunk))
+                .zip(self.pair_nudge.par_chunks_mut(chunk))
+                .map(|((pairs, out), nudge)| {
+                    let mut nudged = false;
+                    for ((pair, o), nu) in
+                        pairs.iter_mut().zip(out.iter_mut()).zip(nudge.iter_mut())
+                    {
+                        nudged |= ctx.evaluate(&kin, pair, o, nu);
+                    }
+                    nudged
+                })
+                .reduce(|| false, |a, b| a || b);
+            let pf = &self.pair_force;
+            let start = &self.incidence_start;
+            let entries = &self.incidence;
+            let chunk = chunk_len(p.len());
+            p.force
+                .par_chunks_mut(chunk)
+                .zip(p.torque.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(c, (f, t))| {
+                    for k in 0..f.len() {
+                        let i = c * chunk + k;
+                        let mut fi = Vector3::zeros();
+                        let mut ti = Vector3::zeros();
+                        for &e in &entries[start[i] as usize..start[i + 1] as usize] {
+                            let q = &pf[(e >> 1) as usize];
+                            if e & 1 == 0 {
+                                fi += q.force;
+                                ti += q.torque_i;
+                            } else {
+                                fi -= q.force;
+                                ti += q.torque_j;
+                            }
+                        }
+                        f[k] = fi;
+                        t[k] = ti;
+                    }
+                });
+            nudged
+        };
+        if nudged {
+            self.apply_nudges();
+        }
+    }
+
+    /// Move the particles by the position corrections of touching/parting pairs, and
+    /// clear them.
+    fn apply_nudges(&mut self) {
+        let nudge = &mut self.pair_nudge;
+        let p = &mut self.particles;
+        for (pair, nu) in self.pairs.iter().zip(nudge.iter_mut()) {
+            if *nu != Vector3::zeros() {
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                p.x[i] += *nu * p.inv_mass[i];
+                p.x[j] -= *nu * p.inv_mass[j];
+                *nu = Vector3::zeros();
+            }
+        }
+    }
+}
+
+/// The particle arrays a contact reads.
+pub(super) struct Kinematics<'a> {
+    pub(super) x: &'a [Vector3<f64>],
+    /// Half-step velocities (spring increments).
+    pub(super) v: &'a [Vector3<f64>],
+    pub(super) w: &'a [Vector3<f64>],
+    /// Predicted end-of-step velocities (dashpots).
+    pub(super) v_pred: &'a [Vector3<f64>],
+    pub(super) w_pred: &'a [Vector3<f64>],
+    pub(super) radius: &'a [f64],
+    pub(super) inv_mass: &'a [f64],
+}
+
+/// What every pair evaluation of one step shares.
+struct PairContext<'a, L> {
+    law: &'a L,
+    images: &'a [Vector3<f64>; 27],
+    l: Matrix3<f64>,
+    corrected: bool,
+    dt: f64,
+}
+
+impl<L: ContactLaw> PairContext<'_, L> {
+    /// Evaluate one pair into `o` (and `nu`, the position correction at touching or
+    /// parting). Returns whether `nu` was set.
+    #[inline(always)]
+    fn evaluate(
+        &self,
+        k: &Kinematics,
+        pair: &mut Pair<L::History>,
+        o: &mut PairForce,
+        nu: &mut Vector3<f64>,
+    ) -> bool {
+        let (law, dt) = (self.law, self.dt);
+        let dt2 = dt * dt;
+        let (i, j) = (pair.i as usize, pair.j as usize);
+        let r = k.x[i] - k.x[j] - self.images[pair.shift as usize];
+        let d2 = r.norm_squared();
+        let touch = k.radius[i] + k.radius[j];
+        let reach = touch + law.reach(k.radius[i], k.radius[j], &pair.history);
+        let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
+        if d2 >= reach * reach {
+            // Parted a fraction θ of the step after t_n: the force's jump J (its value
+            // at δ = 0) acted until t_n + θ dt, not t_n + dt/2. Correct the impulse by
+            // J (θ − ½) dt and the position by −J/m (1−θ)² dt²/2; the continuous rest
+            // of the force is second-order already.
+            let mut nudged = false;
+            *o = if self.corrected && prev_d2 < touch * touch {
+                let theta = crossing(prev_d2, d2, touch);
+                let mut at_touch = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+                at_touch.overlap = 0.0;
+                let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+                *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
+                nudged = true;
+                scaled(&jump, theta - 0.5)
+            } else {
+                PairForce::default()
+            };
+            pair.history = Default::default();
+            return nudged;
+        }
+        let state = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+        if prev_d2 < touch * touch || prev_d2.is_nan() {
+            *o = law.interact(&state, &mut pair.history, dt);
+            return false;
+        }
+        // Touched a fraction θ of the step before t_{n+1}: springs have stretched over
+        // θ dt only. With a jumping law the jump J acts from t_{n+1} − θ dt, not from
+        // t_{n+1} − dt/2, and the position missed J/m (θ dt)²/2.
+        let theta = crossing(d2, prev_d2, touch);
+        let f = law.interact(&state, &mut pair.history, theta * dt);
+        if !self.corrected {
+            *o = f;
+            return false;
+        }
+        let mut at_touch = state;
+        at_touch.overlap = 0.0;
+        let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+        *nu = jump.force * (0.5 * theta * theta * dt2);
+        *o = add(&f, &scaled(&jump, theta - 0.5));
+        true
+    }
+}
+
+#[inline(always)]
+pub(super) fn contact_state(
+    k: &Kinematics,
+    l: &Matrix3<f64>,
+    i: usize,
+    j: usize,
+    r: Vector3<f64>,
+    d: f64,
+    touch: f64,
+) -> ContactState {
+    let n = r / d;
+    let overlap = touch - d;
+    let (ri, rj) = (k.radius[i], k.radius[j]);
+    let (ai, aj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+    // The affine part L r does not depend on which periodic image of j touches i.
+    let affine = l * r;
+    let rel = k.v_pred[i] - k.v_pred[j] + affine;
+    let rel_half = k.v[i] - k.v[j] + affine;
+    let spin = k.w_pred[i] * ai + k.w_pred[j] * aj;
+    let spin_half = k.w[i] * ai + k.w[j] * aj;
+    let rn = n.dot(&rel);
+    let rn_half = n.dot(&rel_half);
+    ContactState {
+        n,
+        overlap,
+        overlap_rate: -rn,
+        vt: rel - n * rn + n.cross(&spin),
+        vt_half: rel_half - n * rn_half + n.cross(&spin_half),
+        w_rel: k.w_pred[i] - k.w_pred[j],
+        w_rel_half: k.w[i] - k.w[j],
+        radius_i: ri,
+        radius_j: rj,
+        m_red: 1.0 / (k.inv_mass[i] + k.inv_mass[j]),
+        r_eff: ri * rj / (ri + rj),
+    }
+}
+
+/// The fraction of a step between the instant of touching (|r| = touch, by linear
+/// interpolation of |r|) and the evaluation where the pair is at `d2_in` (inside) having
+/// been at `d2_out` (outside) at the other end of the step.
+#[inline]
+fn crossing(d2_in: f64, d2_out: f64, touch: f64) -> f64 {
+    let inside = touch - d2_in.sqrt();
+    let outside = d2_out.sqrt() - touch;
+    let span = inside + outside;
+    // A pair that rests at touching (the square roots round both to `touch`) gives
+    // 0/0: take the leapfrog's own assumption, mid-step.
+    if span > 0.0 {
+        (inside / span).clamp(0.0, 1.0)
+    } else {
+        0.5
+    }
+}
+
+#[inline]
+fn add(a: &PairForce, b: &PairForce) -> PairForce {
+    PairForce {
+        force: a.force + b.force,
+        torque_i: a.torque_i + b.torque_i,
+        torque_j: a.torque_j + b.torque_j,
+    }
+}
+
+#[inline]
+fn scaled(f: &PairForce, w: f64) -> PairForce {
+    PairForce {
+        force: f.force * w,
+        torque_i: f.torque_i * w,
+        torque_j: f.torque_j * w,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::crossing;
+
+    /// A pair resting exactly at touching rounds both distances to `touch`: the
+    /// fraction must stay finite (it was 0/0 = NaN, found in a relaxation at rest).
+    #[test]
+    fn crossing_of_a_pair_at_rest_at_touching_is_finite() {
+        let touch: f64 = 1.0;
+        let d2 = touch * touch;
+        assert_eq!(crossing(d2, d2, touch), 0.5);
+        let theta = crossing(0.81, 1.21, touch);
+        assert!((theta - 0.5).abs() < 1e-12, "{theta}");
+    }
+}

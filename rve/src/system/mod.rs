@@ -1,0 +1,256 @@
+//! The time loop: velocity Verlet in SLLOD form for a periodic deformable cell.
+//!
+//! Equations of motion with velocities stored as fluctuations `v'` about `L x`:
+//! `dx/dt = v' + L x`, `dv'/dt = F/m − L v'`, `dω/dt = T/I`, `dH/dt = L H`.
+//! One step:
+//! 1. half kick `v' += dt/2 (F/m − L v')`, `ω += dt/2 T/I`;
+//! 2. drift `x += dt v'`, then the affine map `A = exp(L dt)` on positions and cell;
+//! 3. neighbour rebuild if the displacements since the last build could exceed the skin;
+//! 4. forces (springs from the half-step velocities, dashpots from predicted ones);
+//! 5. half kick, with the `−L v'` term taken implicitly: `v' = (I + dt/2 L)⁻¹ (…)`.
+//!
+//! Forces are evaluated once per contact into a per-pair array (in parallel), then each
+//! particle sums its own contacts in a fixed order: no atomics, and results are bitwise
+//! independent of the number of threads.
+
+mod diagnostics;
+mod erased;
+mod forces;
+mod rebuild;
+mod setup;
+
+pub use erased::{Built, Law, Rve};
+pub use setup::{choose_time_step, Options, TimeStepPolicy, MIN_STEPS_PER_CONTACT};
+
+use crate::cell::{affine_map, Cell};
+use crate::contact::{ContactLaw, PairForce};
+use crate::error::EngineError;
+use crate::neighbor::Pair;
+use crate::particles::Particles;
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+use setup::{chunk_len, sort_along_curve, validate_particles};
+
+/// Counters of the engine's work.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Counters {
+    pub steps: u64,
+    pub rebuilds: u64,
+    pub basis_reductions: u64,
+}
+
+/// A periodic packing of spheres with a contact law `L`, monomorphised. A clone is an
+/// independent copy with the contact history (probes branch from one state).
+#[derive(Clone)]
+pub struct System<L: ContactLaw> {
+    pub particles: Particles,
+    cell: Cell,
+    law: L,
+    /// Imposed velocity gradient.
+    pub velocity_gradient: Matrix3<f64>,
+    /// Deformation gradient since the start, `Π exp(L dt)`; basis reductions of the
+    /// cell do not change it.
+    deformation: Matrix3<f64>,
+    dt: f64,
+    contact_time: f64,
+    pub time: f64,
+    pub counters: Counters,
+    skin: f64,
+    /// The neighbour list's reach for the largest pair: 2 r_max + law reach + skin.
+    list_cutoff: f64,
+    /// Whether the law's force jumps at touching (a dashpot that does not vanish at
+    /// δ = 0): then the impulses at touching and parting are corrected for the instant
+    /// inside the step, which keeps the collision second-order in dt.
+    impulse_correction: bool,
+    pairs: Vec<Pair<L::History>>,
+    pair_force: Vec<PairForce>,
+    /// Per pair, `m Δx` of i (j gets the opposite): the position error of the leapfrog
+    /// when a jumping force starts or stops inside a step (zero otherwise).
+    pair_nudge: Vec<Vector3<f64>>,
+    incidence_start: Vec<u32>,
+    incidence: Vec<u32>,
+    v_pred: Vec<Vector3<f64>>,
+    w_pred: Vec<Vector3<f64>>,
+    /// Reduced positions and cell at the last build, for the rebuild criterion.
+    s_at_build: Vec<Vector3<f64>>,
+    h_at_build_inv: Matrix3<f64>,
+}
+
+impl<L: ContactLaw> System<L> {
+    /// Set up a system; positions are wrapped into the cell and forces evaluated.
+    pub fn new(
+        mut particles: Particles,
+        cell: Cell,
+        law: L,
+        options: Options,
+    ) -> Result<Self, EngineError> {
+        validate_particles(&particles)?;
+        let (dt, contact_time) = choose_time_step(&law, &particles, &options.time_step)?;
+        if !(options.skin_fraction > 0.0 && options.skin_fraction.is_finite()) {
+            return Err(EngineError::invalid(
+                "skin_fraction",
+                options.skin_fraction,
+                "> 0 (a fraction of the largest diameter, typically 0.05–0.3)",
+            ));
+        }
+        if options.sort_particles {
+            sort_along_curve(&mut particles, &cell);
+        }
+        let skin = options.skin_fraction * 2.0 * particles.max_radius();
+        let list_cutoff =
+            2.0 * particles.max_radius() + law.max_reach(particles.max_radius()) + skin;
+        let n = particles.len();
+        let impulse_correction = law.jumps_at_touch();
+        let mut sys = Self {
+            particles,
+            cell,
+            law,
+            velocity_gradient: Matrix3::zeros(),
+            deformation: Matrix3::identity(),
+            dt,
+            contact_time,
+            time: 0.0,
+            counters: Counters::default(),
+            skin,
+            list_cutoff,
+            impulse_correction,
+            pairs: Vec::new(),
+            pair_force: Vec::new(),
+            pair_nudge: Vec::new(),
+            incidence_start: vec![0; n + 1],
+            incidence: Vec::new(),
+            v_pred: vec![Vector3::zeros(); n],
+            w_pred: vec![Vector3::zeros(); n],
+            s_at_build: Vec::new(),
+            h_at_build_inv: Matrix3::identity(),
+        };
+        sys.rebuild()?;
+        sys.v_pred.copy_from_slice(&sys.particles.v);
+        sys.w_pred.copy_from_slice(&sys.particles.w);
+        // The initial evaluation must not stretch the tangential springs: dt = 0.
+        sys.compute_forces(0.0);
+        Ok(sys)
+    }
+
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The shortest binary contact duration in the scene (the lightest pair).
+    pub fn contact_time(&self) -> f64 {
+        self.contact_time
+    }
+
+    pub fn cell(&self) -> &Cell {
+        &self.cell
+    }
+
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    /// The law, to change a parameter between stages (e.g. friction after a
+    /// frictionless preparation). The time step is not re-chosen: a change that
+    /// shortens the contact duration needs a new system.
+    pub fn law_mut(&mut self) -> &mut L {
+        &mut self.law
+    }
+
+    /// Deformation gradient `F` of the cell since the start (`H = F H_0` up to a change
+    /// of basis).
+    pub fn deformation(&self) -> &Matrix3<f64> {
+        &self.deformation
+    }
+
+    pub fn pairs(&self) -> &[Pair<L::History>] {
+        &self.pairs
+    }
+
+    /// Run `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), EngineError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    pub fn step(&mut self) -> Result<(), EngineError> {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let l = self.velocity_gradient;
+        let p = &mut self.particles;
+        let chunk = chunk_len(p.len());
+
+        // 1–2: half kick, predicted velocities, drift.
+        (
+            p.x.par_chunks_mut(chunk),
+            p.v.par_chunks_mut(chunk),
+            p.w.par_chunks_mut(chunk),
+            self.v_pred.par_chunks_mut(chunk),
+            self.w_pred.par_chunks_mut(chunk),
+            p.force.par_chunks(chunk),
+            p.torque.par_chunks(chunk),
+            p.inv_mass.par_chunks(chunk),
+            p.inv_inertia.par_chunks(chunk),
+        )
+            .into_par_iter()
+            .for_each(|(x, v, w, vp, wp, f, t, im, ii)| {
+                for k in 0..x.len() {
+                    let a = f[k] * im[k] - l * v[k];
+                    let alpha = t[k] * ii[k];
+                    v[k] += a * half;
+                    w[k] += alpha * half;
+                    // v_{n+1} ≈ v_{n+1/2} + dt/2 a_n: second order, for the dashpots.
+                    vp[k] = v[k] + a * half;
+                    wp[k] = w[k] + alpha * half;
+                    x[k] += v[k] * dt;
+                }
+            });
+        if l != Matrix3::zeros() {
+            let a = affine_map(&l, dt);
+            p.x.par_chunks_mut(chunk).for_each(|xs| {
+                for x in xs {
+                    *x = a * *x;
+                }
+            });
+            self.cell.deform(&a);
+            self.deformation = a * self.deformation;
+        }
+
+        // 3.
+        if self.needs_rebuild() {
+            self.rebuild()?;
+        }
+
+        // 4.
+        self.compute_forces(dt);
+
+        // 5.
+        let implicit =
+            (Matrix3::identity() + l * half)
+                .try_inverse()
+                .ok_or(EngineError::Unstable {
+                    step: self.counters.steps,
+                    what: "velocity gradient too large for the time step".into(),
+                })?;
+        let p = &mut self.particles;
+        (
+            p.v.par_chunks_mut(chunk),
+            p.w.par_chunks_mut(chunk),
+            p.force.par_chunks(chunk),
+            p.torque.par_chunks(chunk),
+            p.inv_mass.par_chunks(chunk),
+            p.inv_inertia.par_chunks(chunk),
+        )
+            .into_par_iter()
+            .for_each(|(v, w, f, t, im, ii)| {
+                for k in 0..v.len() {
+                    v[k] = implicit * (v[k] + f[k] * (im[k] * half));
+                    w[k] += t[k] * (ii[k] * half);
+                }
+            });
+        self.time += dt;
+        self.counters.steps += 1;
+        Ok(())
+    }
+}

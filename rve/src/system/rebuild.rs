@@ -1,0 +1,82 @@
+//! The neighbour list's upkeep: when to rebuild (displacement since the last build
+//! against the skin), and the rebuild itself with the contact history carried over.
+
+use super::System;
+use crate::contact::ContactLaw;
+use crate::error::EngineError;
+use crate::neighbor::{build_pairs, carry_over, particle_incidence};
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+impl<L: ContactLaw> System<L> {
+    /// Whether any pair could have closed by more than the skin since the last build:
+    /// twice the largest non-affine displacement plus the affine stretch of the cut-off.
+    pub(super) fn needs_rebuild(&self) -> bool {
+        let h = self.cell.matrix();
+        let x = &self.particles.x;
+        let max_d2 = x
+            .par_iter()
+            .zip(self.s_at_build.par_iter())
+            .with_min_len(4096)
+            .map(|(x, s0)| (x - h * s0).norm_squared())
+            .reduce(|| 0.0, f64::max);
+        let stretch = (h * self.h_at_build_inv - Matrix3::identity()).norm();
+        2.0 * max_d2.sqrt() + stretch * self.list_cutoff >= self.skin
+    }
+
+    /// Reduce the cell basis, wrap the positions, rebuild the pair list and carry the
+    /// contact history over.
+    pub(super) fn rebuild(&mut self) -> Result<(), EngineError> {
+        if self.cell.reduce_basis().is_some() {
+            self.counters.basis_reductions += 1;
+        }
+        let widths = self.cell.perpendicular_widths();
+        if widths.min() <= 2.0 * self.list_cutoff {
+            return Err(EngineError::CellTooSmall {
+                width: widths.min(),
+                required: 2.0 * self.list_cutoff,
+            });
+        }
+        let cell = &self.cell;
+        let steps = self.counters.steps;
+        let bad = self
+            .particles
+            .x
+            .par_iter_mut()
+            .map(|x| {
+                if !x.iter().all(|c| c.is_finite()) {
+                    return 1usize;
+                }
+                *x = cell.wrap(x).0;
+                0
+            })
+            .sum::<usize>();
+        if bad > 0 {
+            return Err(EngineError::Unstable {
+                step: steps,
+                what: format!("{bad} particle position(s) became non-finite"),
+            });
+        }
+        let mut pairs = build_pairs(
+            &self.cell,
+            &self.particles.x,
+            &self.particles.radius,
+            self.law.max_reach(self.particles.max_radius()) + self.skin,
+        );
+        self.pair_force = carry_over(&self.pairs, &self.pair_force, &mut pairs);
+        self.pairs = pairs;
+        self.pair_nudge = vec![Vector3::zeros(); self.pairs.len()];
+        let (start, entries) = particle_incidence(self.particles.len(), &self.pairs);
+        self.incidence_start = start;
+        self.incidence = entries;
+        self.s_at_build = self
+            .particles
+            .x
+            .iter()
+            .map(|x| self.cell.to_reduced(x))
+            .collect();
+        self.h_at_build_inv = *self.cell.inverse();
+        self.counters.rebuilds += 1;
+        Ok(())
+    }
+}

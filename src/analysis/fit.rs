@@ -1,0 +1,347 @@
+//! Nonlinear least squares (Levenberg–Marquardt on faer's QR) for the constitutive
+//! relations, with parameter uncertainties from the covariance σ² (JᵀJ)⁻¹ and the fit
+//! residual.
+
+use faer::linalg::solvers::SolveLstsq;
+use faer::Mat;
+use serde::Serialize;
+
+/// A relation y = f(x; params).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Model {
+    /// Isotropic pressure near jamming (contact_laws.md, Göncü et al. 2010):
+    /// `p = p0 ε (1 − γ ε)` with `ε = ln(φ/φ_c)` the volumetric strain from jamming.
+    /// Params: p0, phi_c, gamma.
+    JammingPressure,
+    /// Corrected coordination `C* = 6 + C1 (φ/φ_c − 1)^α`. Params: c1, phi_c, alpha.
+    Coordination,
+    /// Exponential approach to saturation `y = y_inf − (y_inf − y0) exp(−x/x0)`.
+    /// Params: y0, y_inf, x0.
+    Saturation,
+    /// Power law `y = a x^n`. Params: a, n.
+    PowerLaw,
+    /// Straight line `y = a + b x` (e.g. the critical-state line φ_cs(ln p)). Params: a, b.
+    Linear,
+}
+
+impl Model {
+    pub fn parse(text: &str) -> Result<Model, String> {
+        Ok(match text {
+            "jamming_pressure" => Model::JammingPressure,
+            "coordination" => Model::Coordination,
+            "saturation" => Model::Saturation,
+            "power_law" => Model::PowerLaw,
+            "linear" => Model::Linear,
+            other => {
+                return Err(format!(
+                    "--model `{other}` is unknown; valid: jamming_pressure, coordination, saturation, power_law, linear"
+                ))
+            }
+        })
+    }
+
+    pub fn names(&self) -> &'static [&'static str] {
+        match self {
+            Model::JammingPressure => &["p0", "phi_c", "gamma"],
+            Model::Coordination => &["c1", "phi_c", "alpha"],
+            Model::Saturation => &["y0", "y_inf", "x0"],
+            Model::PowerLaw => &["a", "n"],
+            Model::Linear => &["a", "b"],
+        }
+    }
+
+    pub fn eval(&self, x: f64, p: &[f64]) -> f64 {
+        match self {
+            Model::JammingPressure => {
+                let e = (x / p[1]).ln();
+                p[0] * e * (1.0 - p[2] * e)
+            }
+            Model::Coordination => 6.0 + p[0] * (x / p[1] - 1.0).max(0.0).powf(p[2]),
+            Model::Saturation => p[1] - (p[1] - p[0]) * (-x / p[2]).exp(),
+            Model::PowerLaw => p[0] * x.powf(p[1]),
+            Model::Linear => p[0] + p[1] * x,
+        }
+    }
+
+    /// A starting point from the data alone.
+    pub fn guess(&self, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+        let (x_min, x_max) = bounds(xs);
+        let (y_min, y_max) = bounds(ys);
+        let first = ys[0];
+        let last = *ys.last().unwrap();
+        match self {
+            Model::JammingPressure => {
+                let phi_c = x_min * 0.999;
+                vec![y_max / (x_max / phi_c).ln(), phi_c, 0.0]
+            }
+            Model::Coordination => vec![
+                (y_max - 6.0).max(0.1) / ((x_max / (x_min * 0.999)) - 1.0).sqrt(),
+                x_min * 0.999,
+                0.5,
+            ],
+            Model::Saturation => vec![first, last, (x_max - x_min) / 5.0],
+            Model::PowerLaw => {
+                // Straight line in log–log through the end points.
+                let n = (y_max.max(f64::MIN_POSITIVE) / y_min.max(f64::MIN_POSITIVE)).ln()
+                    / (x_max / x_min).ln();
+                let n = if n.is_finite() { n } else { 1.0 };
+                vec![first / xs[0].powf(n), n]
+            }
+            Model::Linear => {
+                let b = (last - first) / (xs[xs.len() - 1] - xs[0]);
+                let b = if b.is_finite() { b } else { 0.0 };
+                vec![first - b * xs[0], b]
+            }
+        }
+    }
+}
+
+fn bounds(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
+}
+
+/// A fitted model.
+#[derive(Clone, Debug, Serialize)]
+pub struct Fit {
+    pub model: Model,
+    pub names: Vec<&'static str>,
+    pub params: Vec<f64>,
+    /// One standard error of each parameter, from σ² (JᵀJ)⁻¹ with σ² = Σr²/(n − m).
+    pub uncertainty: Vec<f64>,
+    /// Root-mean-square residual.
+    pub rms_residual: f64,
+    pub points: usize,
+    pub iterations: usize,
+    /// The x range of the data: where the fit is valid.
+    pub x_range: (f64, f64),
+}
+
+fn residuals(model: Model, xs: &[f64], ys: &[f64], p: &[f64]) -> Vec<f64> {
+    xs.iter()
+        .zip(ys)
+        .map(|(&x, &y)| y - model.eval(x, p))
+        .collect()
+}
+
+fn cost(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+/// ∂f/∂p by central differences (relative step 1e-6: truncation and round-off both
+/// near 1e-12 of f, enough for the Gauss–Newton direction and the covariance).
+fn jacobian(model: Model, xs: &[f64], p: &[f64]) -> Mat<f64> {
+    let m = p.len();
+    let mut j = Mat::<f64>::zeros(xs.len(), m);
+    for k in 0..m {
+        let h = 1e-6 * p[k].abs().max(1e-6);
+        let (mut up, mut down) = (p.to_vec(), p.to_vec());
+        up[k] += h;
+        down[k] -= h;
+        for (i, &x) in xs.iter().enumerate() {
+            j[(i, k)] = (model.eval(x, &up) - model.eval(x, &down)) / (2.0 * h);
+        }
+    }
+    j
+}
+
+/// Levenberg–Marquardt from `start`: each step solves `[J; √λ D] δ = [r; 0]` in the
+/// least-squares sense with faer's QR (D = the column norms of J, Marquardt's scaling).
+pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Result<Fit, String> {
+    let m = model.names().len();
+    let n = xs.len();
+    if n != ys.len() {
+        return Err(format!("{n} x values but {} y values", ys.len()));
+    }
+    if n <= m {
+        return Err(format!(
+            "{n} points cannot fit the {m} parameters of {model:?}: need at least {}",
+            m + 1
+        ));
+    }
+    if let Some(bad) = xs.iter().chain(ys).find(|v| !v.is_finite()) {
+        return Err(format!("the data hold a non-finite value ({bad})"));
+    }
+    let mut p = start.unwrap_or_else(|| model.guess(xs, ys));
+    let mut r = residuals(model, xs, ys, &p);
+    let mut c = cost(&r);
+    if !c.is_finite() {
+        return Err(format!(
+            "{model:?}: the starting point {p:?} gives a non-finite residual"
+        ));
+    }
+    let mut lambda: f64 = 1e-3;
+    let mut iterations = 0;
+    for it in 0..500 {
+        iterations = it + 1;
+        let j = jacobian(model, xs, &p);
+        let mut a = Mat::<f64>::zeros(n + m, m);
+        let mut b = Mat::<f64>::zeros(n + m, 1);
+        for k in 0..m {
+            let norm = (0..n)
+                .map(|i| j[(i, k)] * j[(i, k)])
+                .sum::<f64>()
+                .sqrt()
+                .max(1e-300);
+            for i in 0..n {
+                a[(i, k)] = j[(i, k)];
+            }
+            a[(n + k, k)] = lambda.sqrt() * norm;
+        }
+        for i in 0..n {
+            b[(i, 0)] = r[i];
+        }
+        let delta = a.qr().solve_lstsq(&b);
+        let trial: Vec<f64> = (0..m).map(|k| p[k] + delta[(k, 0)]).collect();
+        let rt = residuals(model, xs, ys, &trial);
+        let ct = cost(&rt);
+        let step = (0..m)
+            .map(|k| (delta[(k, 0)] / p[k].abs().max(1e-12)).abs())
+            .fold(0.0, f64::max);
+        if ct.is_finite() && ct <= c {
+            let improvement = c - ct;
+            p = trial;
+            r = rt;
+            c = ct;
+            lambda = (lambda / 3.0).max(1e-12);
+            if step < 1e-13 || improvement <= 1e-15 * c.max(1e-300) && step < 1e-9 {
+                break;
+            }
+        } else {
+            lambda *= 4.0;
+            if lambda > 1e16 {
+                break;
+            }
+        }
+    }
+    // Covariance σ² (JᵀJ)⁻¹ at the optimum.
+    let j = jacobian(model, xs, &p);
+    let mut jtj = Mat::<f64>::zeros(m, m);
+    for a in 0..m {
+        for b in 0..m {
+            jtj[(a, b)] = (0..n).map(|i| j[(i, a)] * j[(i, b)]).sum();
+        }
+    }
+    let identity = Mat::<f64>::from_fn(m, m, |a, b| if a == b { 1.0 } else { 0.0 });
+    let inv = jtj.qr().solve_lstsq(&identity);
+    let sigma2 = c / (n - m) as f64;
+    let uncertainty: Vec<f64> = (0..m)
+        .map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt())
+        .collect();
+    if p.iter().chain(&uncertainty).any(|v| !v.is_finite()) {
+        return Err(format!(
+            "{model:?}: the fit did not converge (parameters {p:?})"
+        ));
+    }
+    Ok(Fit {
+        model,
+        names: model.names().to_vec(),
+        params: p,
+        uncertainty,
+        rms_residual: (c / n as f64).sqrt(),
+        points: n,
+        iterations,
+        x_range: bounds(xs),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn synthetic(model: Model, truth: &[f64], xs: &[f64], noise: f64, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        let mut gauss = || {
+            // Box–Muller on a 64-bit LCG: reproducible noise of unit variance.
+            let mut u = || {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            };
+            let (a, b) = (u(), u());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        xs.iter()
+            .map(|&x| model.eval(x, truth) + noise * gauss())
+            .collect()
+    }
+
+    fn cases() -> Vec<(Model, Vec<f64>, Vec<f64>)> {
+        let lin = |a: f64, b: f64, n: usize| {
+            (0..n)
+                .map(|k| a + (b - a) * k as f64 / (n - 1) as f64)
+                .collect::<Vec<_>>()
+        };
+        vec![
+            (
+                Model::JammingPressure,
+                vec![4.0e4, 0.638, 3.0],
+                lin(0.64, 0.70, 40),
+            ),
+            (
+                Model::Coordination,
+                vec![8.0, 0.638, 0.5],
+                lin(0.642, 0.70, 40),
+            ),
+            (Model::Saturation, vec![0.1, 0.9, 0.02], lin(0.0, 0.2, 60)),
+            (Model::PowerLaw, vec![3.0e3, 0.33], lin(10.0, 1000.0, 30)),
+            // The critical-state line φ_cs = a + b ln p over ln p ∈ [ln 50, ln 800].
+            (Model::Linear, vec![0.571, 0.0107], lin(3.9, 6.7, 20)),
+        ]
+    }
+
+    /// Noise-free data generated by the model itself: the parameters come back to 1e-8
+    /// relative (issue 5, item 2), from the data-driven starting point.
+    #[test]
+    fn noise_free_fits_recover_the_parameters() {
+        for (model, truth, xs) in cases() {
+            let ys = synthetic(model, &truth, &xs, 0.0, 1);
+            let f = fit(model, &xs, &ys, None).unwrap();
+            for (k, (got, want)) in f.params.iter().zip(&truth).enumerate() {
+                assert!(
+                    ((got - want) / want).abs() < 1e-8,
+                    "{model:?} {}: {got} vs {want}",
+                    f.names[k]
+                );
+            }
+            assert!(f.rms_residual < 1e-8 * ys.iter().map(|y| y.abs()).fold(0.0, f64::max));
+        }
+    }
+
+    /// With Gaussian noise of 1 % of the data scale, each parameter is within three
+    /// reported standard errors of the truth (a 99.7 % band; the noise is seeded, so
+    /// the test is reproducible), and the rms residual estimates the noise within 25 %.
+    #[test]
+    fn noisy_fits_are_within_their_reported_uncertainty() {
+        for (model, truth, xs) in cases() {
+            let clean = synthetic(model, &truth, &xs, 0.0, 1);
+            let noise = 0.01 * clean.iter().map(|y| y.abs()).fold(0.0, f64::max);
+            let ys = synthetic(model, &truth, &xs, noise, 7);
+            let f = fit(model, &xs, &ys, None).unwrap();
+            for (k, want) in truth.iter().enumerate() {
+                let err = (f.params[k] - want).abs();
+                assert!(
+                    err < 3.0 * f.uncertainty[k],
+                    "{model:?} {}: off by {err:e}, σ = {:e}",
+                    f.names[k],
+                    f.uncertainty[k]
+                );
+            }
+            assert!(
+                (f.rms_residual / noise - 1.0).abs() < 0.25,
+                "{model:?}: rms {} vs noise {noise}",
+                f.rms_residual
+            );
+        }
+    }
+
+    #[test]
+    fn too_few_points_are_refused() {
+        let e = fit(Model::Saturation, &[0.0, 1.0], &[0.0, 1.0], None).unwrap_err();
+        assert!(e.contains("need at least 4"), "{e}");
+    }
+}

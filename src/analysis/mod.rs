@@ -1,0 +1,3 @@
+//! Constitutive relations fitted to DEM series.
+
+pub mod fit;

@@ -1,0 +1,317 @@
+//! `grainlaw bench`: the dense, frictional, polydisperse periodic shear scene of
+//! `data/lammps/periodic_shear.in` (LAMMPS gran/hooke/history: kn = 1e5, kt = 2/7 kn,
+//! γn = 200, γt = 100 per unit reduced mass, μ = 0.5, dt = 1.0302e-4, φ = 0.64,
+//! simple shear at 0.1), run by grainlaw and, with `--lammps`, by LAMMPS in the same
+//! session from the same packing. Prints particle-steps per second per core for both
+//! and their ratio.
+
+use grainlaw_rve::contact::{
+    ContactSpec, CoulombSpec, LinearSpec, MeanPair, NormalSpec, TangentialSpec,
+};
+use grainlaw_rve::packing::Packing;
+use grainlaw_rve::{Options, Rve, TimeStepPolicy};
+use nalgebra::Matrix3;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Sizes to run: 1000 and 8000 are the prepared packings, larger cubes of 1000
+    /// (27000 = 3³ × 1000) are periodic tilings of the N = 1000 packing.
+    #[arg(long, value_delimiter = ',', default_value = "1000,8000,27000")]
+    pub sizes: Vec<usize>,
+    /// Particle-steps per size (steps = this / N, at least 200).
+    #[arg(long, default_value_t = 2.0e7)]
+    pub work: f64,
+    /// Threads for grainlaw (the figure is reported per core).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Also run LAMMPS (`lmp` on the PATH) on the same scene and packing.
+    #[arg(long)]
+    pub lammps: bool,
+    /// Folder with pack_N1000.data.gz and pack_N8000.data.gz.
+    #[arg(long, default_value = "data/packings")]
+    pub packings: PathBuf,
+    /// Benchmark coarse graining instead: the tensors of a ~1e5-contact snapshot and the
+    /// fields of a 1.2e4-particle snapshot on a 32³ grid, with 1 and with --threads
+    /// threads (the 1-thread run is the baseline of the ratio).
+    #[arg(long)]
+    pub cg: bool,
+}
+
+/// The benchmark's contact law (LAMMPS `gran/hooke/history 1e5 NULL 200 NULL 0.5 1`:
+/// k_n = 1e5, k_t = 2/7 k_n, γ_n = 200 per unit reduced mass, γ_t = γ_n/2, μ = 0.5), in
+/// the scene's terms.
+pub fn lammps_contact() -> ContactSpec {
+    ContactSpec {
+        normal: NormalSpec::Linear(LinearSpec {
+            stiffness: Some(1e5),
+            damping_per_mass: Some(200.0),
+            ..LinearSpec::default()
+        }),
+        tangential: TangentialSpec::Coulomb(CoulombSpec {
+            friction: 0.5,
+            dynamic_friction: None,
+            stiffness_ratio: 2.0 / 7.0,
+            damping_ratio: 0.5,
+        }),
+        ..ContactSpec::default()
+    }
+}
+
+/// LAMMPS' dt = t_c/50 for the mean pair, t_c/36 for the lightest: above grainlaw's
+/// default, so the benchmark overrides explicitly.
+pub const LAMMPS_DT: f64 = 1.0302e-4;
+pub const SHEAR_RATE: f64 = 0.1;
+
+pub fn packing(dir: &Path, n: usize) -> Result<Packing, String> {
+    let direct = dir.join(format!("pack_N{n}.data.gz"));
+    if direct.exists() {
+        return Packing::read_lammps_data(&direct);
+    }
+    let base = Packing::read_lammps_data(&dir.join("pack_N1000.data.gz"))?;
+    let k = ((n / 1000) as f64).cbrt().round() as usize;
+    if k * k * k * 1000 != n {
+        return Err(format!(
+            "size {n}: only 1000, 8000 and 1000·k³ (tilings) are available"
+        ));
+    }
+    Ok(base.tiled(k, k, k))
+}
+
+/// The benchmark scene as a system: the LAMMPS law and dt, sheared at `SHEAR_RATE`.
+/// LAMMPS adds the streaming profile with `velocity ramp` and keeps it with `remap v`;
+/// here it is the affine field L x, implicit in the fluctuation velocities.
+fn sheared_system(pack: Packing) -> Result<Box<dyn Rve>, String> {
+    let options = Options {
+        time_step: TimeStepPolicy {
+            dt: Some(LAMMPS_DT),
+            allow_large_dt: true,
+            ..TimeStepPolicy::default()
+        },
+        ..Options::default()
+    };
+    // No part of this law depends on the mean pair (the dashpots are per unit mass).
+    let pair = MeanPair::of_spheres(0.5, 6.0 / std::f64::consts::PI);
+    let law = lammps_contact().build(&pair).map_err(|e| e.to_string())?;
+    let mut sys = law
+        .system(pack.particles, pack.cell, options)
+        .map_err(|e| e.to_string())?;
+    sys.set_velocity_gradient(Matrix3::new(
+        0.0, SHEAR_RATE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    ));
+    Ok(sys)
+}
+
+/// Particle-steps per second of grainlaw on the scene.
+pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
+    let mut sys = sheared_system(pack.clone())?;
+    // A few untimed steps first, as LAMMPS' `run 0` set-up is untimed too.
+    sys.run(20).map_err(|e| e.to_string())?;
+    let t0 = Instant::now();
+    sys.run(steps).map_err(|e| e.to_string())?;
+    let secs = t0.elapsed().as_secs_f64();
+    let n = pack.particles.len() as f64;
+    Ok((n * steps as f64 / secs, sys.contact_count() as f64 / n))
+}
+
+/// Particle-steps per second of LAMMPS (serial), from its `Loop time` line.
+pub fn run_lammps(pack: &Packing, n: usize, steps: u64) -> Result<f64, String> {
+    let dir = std::env::temp_dir().join(format!("grainlaw-bench-{}-{n}", std::process::id()));
+    for sub in ["data", "csv", "logs"] {
+        std::fs::create_dir_all(dir.join(sub)).map_err(|e| e.to_string())?;
+    }
+    std::fs::write(
+        dir.join(format!("data/bench_N{n}.data")),
+        pack.to_lammps_data(),
+    )
+    .map_err(|e| e.to_string())?;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lammps/periodic_shear.in");
+    let out = std::process::Command::new("lmp")
+        .current_dir(&dir)
+        .args([
+            "-in",
+            &script.to_string_lossy(),
+            "-var",
+            "N",
+            &n.to_string(),
+        ])
+        .args([
+            "-var",
+            "pack",
+            &format!("bench_N{n}"),
+            "-var",
+            "tag",
+            "bench",
+        ])
+        .args([
+            "-var",
+            "nshear",
+            &steps.to_string(),
+            "-log",
+            "logs/bench.log",
+            "-screen",
+            "none",
+        ])
+        .output()
+        .map_err(|e| format!("could not start lmp (apt-get install lammps): {e}"))?;
+    let log = std::fs::read_to_string(dir.join("logs/bench.log")).unwrap_or_default();
+    let _ = std::fs::remove_dir_all(&dir);
+    if !out.status.success() {
+        return Err(format!(
+            "lmp failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    // "Loop time of 3.2 on 1 procs for 20000 steps with 1000 atoms" — the last one is
+    // the timed shear stage.
+    let line = log
+        .lines()
+        .rfind(|l| l.starts_with("Loop time of"))
+        .ok_or("no 'Loop time' line in the LAMMPS log")?;
+    let w: Vec<&str> = line.split_whitespace().collect();
+    let secs: f64 = w[3].parse().map_err(|_| format!("unreadable: {line}"))?;
+    let nsteps: f64 = w[8].parse().map_err(|_| format!("unreadable: {line}"))?;
+    let atoms: f64 = w[11].parse().map_err(|_| format!("unreadable: {line}"))?;
+    Ok(atoms * nsteps / secs)
+}
+
+/// A snapshot of the benchmark scene tiled `k` times, after a few sheared steps.
+fn cg_snapshot(args: &BenchArgs, tiles: [usize; 3]) -> Result<grainlaw_cg::Snapshot, String> {
+    let pack = packing(&args.packings, 1000)?.tiled(tiles[0], tiles[1], tiles[2]);
+    let mut sys = sheared_system(pack)?;
+    sys.run(10).map_err(|e| e.to_string())?;
+    Ok(sys.snapshot())
+}
+
+/// Median wall time of `reps` calls of `f`, in seconds.
+fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[reps / 2]
+}
+
+fn run_cg(args: &BenchArgs) -> Result<(), String> {
+    use grainlaw_cg::{Fields, Kernel, Tensors};
+    let threads = args.threads.max(1);
+    let pool = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())
+    };
+    let (one, many) = (pool(1)?, pool(threads)?);
+    let big = cg_snapshot(args, [4, 4, 3])?;
+    let tensors = |p: &rayon::ThreadPool| {
+        median_time(9, || {
+            p.install(|| std::hint::black_box(Tensors::of(&big)));
+        })
+    };
+    let (t1, tn) = (tensors(&one), tensors(&many));
+    println!(
+        "tensors: {} particles, {} contacts: {:.2} ms on 1 thread, {:.2} ms on {threads} \
+         (median of 9; target 10 ms: ratio {:.2})",
+        big.positions.len(),
+        big.contacts.len(),
+        t1 * 1e3,
+        tn * 1e3,
+        tn / 1e-2
+    );
+    let small = cg_snapshot(args, [2, 2, 3])?;
+    let d = 2.0 * small.radii.iter().sum::<f64>() / small.radii.len() as f64;
+    for kernel in [
+        Kernel::Gauss { width: 0.5 * d },
+        Kernel::Lucy { width: 1.5 * d },
+    ] {
+        let time = |p: &rayon::ThreadPool| {
+            median_time(3, || {
+                p.install(|| std::hint::black_box(Fields::of(&small, kernel, [32; 3]).unwrap()));
+            })
+        };
+        let (t1, tn) = (time(&one), time(&many));
+        println!(
+            "fields {:?}: {} particles, {} contacts, 32³ grid: {:.3} s on 1 thread, {:.3} s on {} (speed-up {:.2})",
+            kernel,
+            small.positions.len(),
+            small.contacts.len(),
+            t1,
+            tn,
+            threads,
+            t1 / tn
+        );
+    }
+    Ok(())
+}
+
+pub fn run(args: &BenchArgs) -> Result<(), String> {
+    if args.cg {
+        return run_cg(args);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.max(1))
+        .build()
+        .map_err(|e| e.to_string())?;
+    println!("scene: periodic simple shear, phi = 0.64, d in [0.8, 1.2], kn = 1e5, mu = 0.5, dt = {LAMMPS_DT}");
+    println!(
+        "{:>7} {:>7} {:>8} {:>22} {:>22} {:>8}",
+        "N", "steps", "Z", "grainlaw [p-steps/s/core]", "LAMMPS [p-steps/s/core]", "ratio"
+    );
+    for &n in &args.sizes {
+        let pack = packing(&args.packings, n)?;
+        let steps = ((args.work / n as f64) as u64).max(200);
+        let (ours, z) = pool.install(|| run_grainlaw(&pack, steps))?;
+        let ours = ours / args.threads.max(1) as f64;
+        let theirs = if args.lammps {
+            Some(run_lammps(&pack, n, steps)?)
+        } else {
+            None
+        };
+        let fmt = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3e}"));
+        let ratio = theirs.map(|t| ours / t);
+        println!(
+            "{:>7} {:>7} {:>8.3} {:>22} {:>22} {:>8}",
+            n,
+            steps,
+            z,
+            fmt(Some(ours)),
+            fmt(theirs),
+            ratio.map_or("—".into(), |r| format!("{r:.2}"))
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grainlaw_rve::contact::{Composite, CoulombSpring, LinearSpringDashpot};
+
+    /// The scene's form of the benchmark law builds exactly LAMMPS'
+    /// `gran/hooke/history 1e5 NULL 200 NULL 0.5 1` (k_t = 2/7 k_n, γ_t = γ_n/2).
+    #[test]
+    fn lammps_contact_builds_the_lammps_law() {
+        let pair = MeanPair::of_spheres(0.5, 6.0 / std::f64::consts::PI);
+        let built = format!("{:?}", lammps_contact().build(&pair).unwrap());
+        let expected = Composite::with_friction(
+            LinearSpringDashpot {
+                k: 1e5,
+                gamma: 0.0,
+                gamma_per_mass: 200.0,
+            },
+            CoulombSpring {
+                k: 2.0 / 7.0 * 1e5,
+                gamma: 0.0,
+                gamma_per_mass: 100.0,
+                mu_static: 0.5,
+                mu_dynamic: 0.5,
+            },
+        );
+        assert!(built.contains(&format!("{expected:?}")), "{built}");
+    }
+}

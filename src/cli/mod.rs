@@ -1,0 +1,9 @@
+//! The commands. Each takes its clap arguments, runs the library, and turns errors
+//! into messages.
+
+pub mod bench;
+pub mod cg;
+pub mod collide;
+pub mod fit;
+pub mod run;
+pub mod table;

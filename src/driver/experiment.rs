@@ -1,0 +1,531 @@
+//! The element-test driver: preparation and stages of a scene on one RVE, with mixed
+//! control and energy bookkeeping, recording the series rows.
+
+use super::control::{log_strain, stage_control, Ctl, Servo, SLOTS};
+use crate::scene::generate::random_packing;
+use crate::scene::{Condition, Scene, Stage};
+use grainlaw_cg::invariants::{deviatoric_magnitude, mean_stress, sym};
+use grainlaw_cg::Tensors;
+use grainlaw_rve::packing::Packing;
+use grainlaw_rve::{Options, Rve, TimeStepPolicy};
+use nalgebra::Matrix3;
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Inertial number above which a test is not quasi-static.
+pub const QUASI_STATIC_INERTIAL_NUMBER: f64 = 1e-3;
+
+/// One reported state.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub stage: usize,
+    pub step: u64,
+    pub time: f64,
+    pub strain: Matrix3<f64>,
+    pub tensors: Tensors,
+    /// The servo's stress at this row (symmetric), for the check that it is the reported one.
+    pub servo_stress: Matrix3<f64>,
+    pub kinetic_energy: f64,
+    pub elastic_energy: f64,
+    pub dissipated_energy: f64,
+    pub input_work: f64,
+    pub inertial_number: f64,
+}
+
+/// How a stage ended.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageReport {
+    pub name: String,
+    pub steps: u64,
+    pub end: String,
+    pub max_inertial_number: f64,
+}
+
+/// Progress: (stage label, fraction done or None, driving strain).
+pub type ProgressFn<'a> = dyn FnMut(&str, Option<f64>, f64) + 'a;
+
+#[derive(Clone)]
+pub struct Experiment {
+    /// The RVE, type-erased: the driver is compiled once for every contact law.
+    pub sys: Box<dyn Rve>,
+    pub scene: Scene,
+    mean_diameter: f64,
+    stress_contact: Matrix3<f64>,
+    stress_kinetic: Matrix3<f64>,
+    fluctuation_power: f64,
+    input_work: f64,
+    contact_work: f64,
+    elastic_reference: f64,
+    integrated: [f64; 6],
+    pub rows: Vec<Row>,
+    pub warnings: Vec<String>,
+    pub stages: Vec<StageReport>,
+    pub stop: Arc<AtomicBool>,
+    /// VTK output: folder and every how many rows of a stage (None: off).
+    pub vtk: Option<(std::path::PathBuf, u64)>,
+    vtk_frames: usize,
+    rows_in_stage: u64,
+}
+
+impl Experiment {
+    /// The initial packing (random, or the saved state) in a system with the scene's
+    /// contact law.
+    pub fn new(scene: &Scene, stop: Arc<AtomicBool>) -> Result<Self, String> {
+        let law = scene.law()?;
+        let pack = match &scene.preparation.load {
+            Some(path) => Packing::read_lammps_data(path)
+                .map_err(|e| format!("preparation.load = {}: {e}", path.display()))?,
+            None => random_packing(
+                &scene.particles,
+                scene.preparation.initial_volume_fraction,
+                scene.seed,
+            )?,
+        };
+        let n = pack.particles.len() as f64;
+        let mean_diameter = 2.0 * pack.particles.radius.iter().sum::<f64>() / n;
+        let ts = &scene.time_step;
+        let options = Options {
+            time_step: TimeStepPolicy {
+                dt: ts.dt,
+                steps_per_contact: ts.steps_per_contact,
+                allow_large_dt: ts.allow_large_dt,
+                ..TimeStepPolicy::default()
+            },
+            ..Options::default()
+        };
+        let sys = law
+            .system(pack.particles, pack.cell, options)
+            .map_err(|e| format!("time_step: {e}"))?;
+        let mut e = Experiment {
+            sys,
+            scene: scene.clone(),
+            mean_diameter,
+            stress_contact: Matrix3::zeros(),
+            stress_kinetic: Matrix3::zeros(),
+            fluctuation_power: 0.0,
+            input_work: 0.0,
+            contact_work: 0.0,
+            elastic_reference: 0.0,
+            integrated: [0.0; 6],
+            rows: Vec::new(),
+            warnings: Vec::new(),
+            stages: Vec::new(),
+            stop,
+            vtk: None,
+            vtk_frames: 0,
+            rows_in_stage: 0,
+        };
+        e.refresh();
+        Ok(e)
+    }
+
+    fn refresh(&mut self) {
+        let (c, k) = self.sys.stress_parts();
+        self.stress_contact = c;
+        self.stress_kinetic = k;
+        self.fluctuation_power = self.sys.fluctuation_power();
+    }
+
+    /// The stress the servo controls and the series reports (symmetric, contact +
+    /// kinetic).
+    pub fn stress(&self) -> Matrix3<f64> {
+        sym(&(self.stress_contact + self.stress_kinetic))
+    }
+
+    pub fn t_c(&self) -> f64 {
+        self.sys.contact_time()
+    }
+
+    /// Powers with velocity gradient `l` at the current state: input `V tr(L σ)` and
+    /// contact `Σ F·v' + T·ω + Σ_c f·(L l_c)`.
+    fn powers(&self, l: &Matrix3<f64>) -> (f64, f64) {
+        let v = self.sys.cell().volume();
+        let tr = |s: &Matrix3<f64>| (l * s).trace();
+        let input = v * tr(&(self.stress_contact + self.stress_kinetic));
+        let contact = self.fluctuation_power - v * tr(&self.stress_contact);
+        (input, contact)
+    }
+
+    /// One step under the controls; returns the velocity gradient used.
+    fn advance(&mut self, slots: &[Ctl; 6], servo: &mut Servo) -> Result<Matrix3<f64>, String> {
+        if self.sys.counters().steps % 20 == 0 && slots.iter().any(|c| matches!(c, Ctl::Stress(_)))
+        {
+            servo.set_modulus(self.affine_modulus());
+        }
+        let sigma = self.stress();
+        let l = servo.velocity_gradient(slots, &sigma);
+        let (in0, c0) = self.powers(&l);
+        self.sys.set_velocity_gradient(l);
+        self.sys.step().map_err(|e| e.to_string())?;
+        self.refresh();
+        let (in1, c1) = self.powers(&l);
+        let dt = self.sys.dt();
+        self.input_work += 0.5 * (in0 + in1) * dt;
+        self.contact_work += 0.5 * (c0 + c1) * dt;
+        for (k, &(r, c)) in SLOTS.iter().enumerate() {
+            self.integrated[k] += l[(r, c)] * dt;
+        }
+        Ok(l)
+    }
+
+    /// The affine modulus `k φ C / (6π r)` of the current contact network
+    /// (contact_laws.md), with C at least 4 (a loose gas would give none).
+    fn affine_modulus(&self) -> f64 {
+        let k = self.sys.stiffness_scale();
+        let phi = self.sys.volume_fraction();
+        let c =
+            (2.0 * self.sys.contact_count() as f64 / self.sys.particles().len() as f64).max(4.0);
+        k * phi * c / (6.0 * std::f64::consts::PI * 0.5 * self.mean_diameter)
+    }
+
+    /// A servo for this state; τ is two wave-crossing times of the cell at the jammed
+    /// modulus (at least 50 steps), short against any stage.
+    fn servo(&self, rate_max: f64) -> Servo {
+        let m0 = self.affine_modulus();
+        let k = self.sys.stiffness_scale();
+        let jammed = k * 0.64 * 6.0 / (6.0 * std::f64::consts::PI * 0.5 * self.mean_diameter);
+        let rho = self.scene.particles.density * 0.64;
+        let side = self.sys.cell().volume().cbrt();
+        let wave = side / (jammed / rho).sqrt();
+        let tau = (0.5 * wave).max(20.0 * self.sys.dt());
+        Servo::new(m0, tau, rate_max, self.sys.dt())
+    }
+
+    fn record(&mut self, stage: usize) -> Result<(), String> {
+        let snapshot = self.sys.snapshot();
+        if self.rows.last().is_none_or(|r| r.stage != stage) {
+            self.rows_in_stage = 0;
+        }
+        if let Some((dir, every)) = &self.vtk {
+            if self.rows_in_stage % every == 0 {
+                crate::outputs::vtk::write(
+                    dir,
+                    self.vtk_frames,
+                    &snapshot,
+                    &self.sys.particles().force,
+                )?;
+                self.vtk_frames += 1;
+            }
+        }
+        self.rows_in_stage += 1;
+        let tensors = Tensors::of(&snapshot);
+        let elastic = self.sys.elastic_energy();
+        let l = self.sys.velocity_gradient();
+        let d = sym(&l).norm();
+        let p = tensors.p.max(f64::MIN_POSITIVE);
+        let inertial = d * self.mean_diameter / (p / self.scene.particles.density).sqrt();
+        self.rows.push(Row {
+            stage,
+            step: self.sys.counters().steps,
+            time: self.sys.time(),
+            strain: log_strain(self.sys.deformation()),
+            servo_stress: self.stress(),
+            kinetic_energy: self.sys.kinetic_energy(),
+            elastic_energy: elastic,
+            dissipated_energy: -self.contact_work - (elastic - self.elastic_reference),
+            input_work: self.input_work,
+            inertial_number: inertial,
+            tensors,
+        });
+        Ok(())
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    /// Isotropic compression to the target pressure (servo) or volume fraction (fixed
+    /// rate), then relaxation to static equilibrium: kinetic/elastic energy below the
+    /// criterion and p within tolerance of its target. Background damping, if set,
+    /// acts only here.
+    pub fn prepare(&mut self, progress: &mut ProgressFn) -> Result<(), String> {
+        let prep = self.scene.preparation.clone();
+        // The preparation's friction, also when a state that was tested is prepared again.
+        self.sys.reset_law();
+        if prep.friction > 0.0 || self.has_friction() {
+            self.set_coefficient("tangential", "friction", prep.friction)?;
+        }
+        let t_c = self.t_c();
+        let rate = prep.rate / t_c;
+        let mut servo = self.servo(rate);
+        let damping = (-prep.background_damping / t_c * self.sys.dt()).exp();
+        let max_steps = (prep.max_time * t_c / self.sys.dt()) as u64;
+        // Compress (servo to p, or fixed rate to φ), then hold the volume and relax;
+        // back to compressing if relaxing moved p out of tolerance.
+        let mut holding = false;
+        let mut steps = 0u64;
+        let phi0 = self.sys.volume_fraction();
+        loop {
+            let slots = match (prep.pressure, holding) {
+                (_, true) => [Ctl::Rate(0.0); 6],
+                (Some(p), false) => {
+                    // Slow down near the target: jamming stiffens the packing abruptly.
+                    let e = (mean_stress(&self.stress()) - p).abs() / p;
+                    servo.rate_max = rate * e.clamp(0.02, 1.0);
+                    let c = Ctl::Stress(-p);
+                    [c, c, c, Ctl::Rate(0.0), Ctl::Rate(0.0), Ctl::Rate(0.0)]
+                }
+                (None, false) => {
+                    let c = Ctl::Rate(-rate);
+                    [c, c, c, Ctl::Rate(0.0), Ctl::Rate(0.0), Ctl::Rate(0.0)]
+                }
+            };
+            self.advance(&slots, &mut servo)?;
+            self.damp(damping);
+            steps += 1;
+            if steps % 100 != 0 {
+                continue;
+            }
+            let phi = self.sys.volume_fraction();
+            let p = mean_stress(&self.stress());
+            let elastic = self.sys.elastic_energy();
+            let ratio = if elastic > 0.0 {
+                self.sys.kinetic_energy() / elastic
+            } else {
+                f64::INFINITY
+            };
+            let fraction = match (prep.pressure, prep.volume_fraction) {
+                (Some(target), _) => (p / target).clamp(0.0, 1.0),
+                (_, Some(target)) => ((phi - phi0) / (target - phi0)).clamp(0.0, 1.0),
+                _ => 0.0,
+            };
+            progress("preparation", Some(fraction), phi);
+            let on_target = match (prep.pressure, prep.volume_fraction) {
+                (Some(target), _) => (p - target).abs() <= prep.pressure_tolerance * target,
+                (_, Some(target)) => phi >= target,
+                _ => true,
+            };
+            // Far off target while holding (the packing relaxed away from it): compress
+            // again rather than wait for an equilibrium that is not the wanted one.
+            let far = match prep.pressure {
+                Some(target) => (p - target).abs() > 5.0 * prep.pressure_tolerance * target,
+                None => false,
+            };
+            if !holding && on_target {
+                holding = true;
+            } else if holding && (far || ratio < prep.kinetic_ratio) {
+                if on_target {
+                    break;
+                }
+                holding = false;
+            }
+            if steps >= max_steps || self.stopped() {
+                self.warnings.push(format!(
+                    "preparation stopped after {steps} steps without static equilibrium \
+                     (p = {p:.4e}, kinetic/elastic = {ratio:.2e}, φ = {phi:.4})"
+                ));
+                break;
+            }
+        }
+        // The tests start from the law as the scene built it.
+        self.sys.reset_law();
+        // The tests' energy bookkeeping starts here.
+        self.input_work = 0.0;
+        self.contact_work = 0.0;
+        self.elastic_reference = self.sys.elastic_energy();
+        self.stages.push(StageReport {
+            name: "preparation".into(),
+            steps,
+            end: "equilibrium".into(),
+            max_inertial_number: 0.0,
+        });
+        self.record(0)
+    }
+
+    /// Whether the law has sliding friction to set.
+    fn has_friction(&self) -> bool {
+        self.sys
+            .coefficients()
+            .iter()
+            .any(|(n, _)| n == "tangential.friction")
+    }
+
+    /// Change one coefficient of the running law (validated with the scene already).
+    fn set_coefficient(&mut self, slot: &str, name: &str, value: f64) -> Result<(), String> {
+        self.sys
+            .set_coefficient(slot, name, value)
+            .map_err(|e| e.to_string())
+    }
+
+    /// Background damping: scales the fluctuation and angular velocities by `factor`.
+    fn damp(&mut self, factor: f64) {
+        if factor < 1.0 {
+            let (v, w) = self.sys.velocities_mut();
+            for v in v.iter_mut() {
+                *v *= factor;
+            }
+            for w in w.iter_mut() {
+                *w *= factor;
+            }
+        }
+    }
+
+    /// `steps` steps under the prescribed velocity gradient `l` (its upper triangle).
+    pub fn strain(&mut self, l: &Matrix3<f64>, steps: u64) -> Result<(), String> {
+        let slots = SLOTS.map(|rc| Ctl::Rate(l[rc]));
+        let mut servo = self.servo(0.0);
+        for _ in 0..steps {
+            self.advance(&slots, &mut servo)?;
+        }
+        Ok(())
+    }
+
+    /// Holds the cell and relaxes, with background damping at `rate` (1/time), until
+    /// kinetic/elastic energy falls below `kinetic_ratio` (checked every 50 steps) or
+    /// `max_steps` pass; returns whether the criterion was met.
+    pub fn relax(&mut self, kinetic_ratio: f64, rate: f64, max_steps: u64) -> Result<bool, String> {
+        let factor = (-rate * self.sys.dt()).exp();
+        let mut servo = self.servo(0.0);
+        let slots = [Ctl::Rate(0.0); 6];
+        for step in 1..=max_steps {
+            self.advance(&slots, &mut servo)?;
+            self.damp(factor);
+            if step % 50 == 0
+                && self.sys.kinetic_energy() < kinetic_ratio * self.sys.elastic_energy()
+            {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// The packing now, for saving and reuse.
+    pub fn packing(&self) -> Packing {
+        Packing {
+            particles: self.sys.particles().clone(),
+            cell: self.sys.cell().clone(),
+        }
+    }
+
+    pub fn run_stage(&mut self, index: usize, progress: &mut ProgressFn) -> Result<(), String> {
+        let stage: Stage = self.scene.stages[index].clone();
+        let label = if stage.name.is_empty() {
+            format!("stage {} ({:?})", index + 1, stage.path)
+        } else {
+            stage.name.clone()
+        };
+        if let Some(mu) = stage.friction {
+            self.set_coefficient("tangential", "friction", mu)?;
+        }
+        for (slot, values) in &stage.contact {
+            for (name, &value) in values {
+                self.set_coefficient(slot, name, value)?;
+            }
+        }
+        let t_c = self.t_c();
+        let dt = self.sys.dt();
+        let rate = stage.rate / t_c;
+        let control = stage_control(&stage, rate, &self.stress(), t_c);
+        let mut servo = self.servo(5.0 * rate);
+        let until = stage.until.as_deref().map(Condition::parse).transpose()?;
+        self.integrated = [0.0; 6];
+        let drive_rate = control.drive.map(|k| match control.slots[k] {
+            Ctl::Rate(r) => r.abs(),
+            Ctl::Stress(_) => 0.0,
+        });
+        let legs = if stage.cycles > 0 {
+            4.0 * stage.cycles as f64
+        } else {
+            1.0
+        };
+        let expected = match (stage.strain, drive_rate, stage.time) {
+            (Some(e), Some(r), _) if r > 0.0 => Some(legs * e / (r * dt)),
+            (_, _, Some(t)) => Some(t / dt),
+            _ => None,
+        };
+        let every = expected.map_or(1000, |n| {
+            ((n / self.scene.output.rows_per_stage as f64) as u64).max(1)
+        });
+        let max_steps = expected.map_or((1e6 * t_c / dt) as u64, |n| (2.0 * n) as u64 + 1000);
+        let start_time = self.sys.time();
+        let mut sign = 1.0;
+        let mut reversals = 0u32;
+        let mut steps = 0u64;
+        let mut max_inertial: f64 = 0.0;
+        let mut slots = control.slots;
+        let end = loop {
+            self.advance(&slots, &mut servo)?;
+            steps += 1;
+            let drive_strain = control.drive.map_or(0.0, |k| self.integrated[k]);
+            let mut end = None;
+            if let (Some(a), Some(_)) = (stage.strain, control.drive) {
+                if stage.cycles == 0 {
+                    if drive_strain.abs() >= a {
+                        end = Some("strain");
+                    }
+                } else {
+                    let s0 = match control.slots[control.drive.unwrap()] {
+                        Ctl::Rate(r) => r.signum(),
+                        Ctl::Stress(_) => 1.0,
+                    };
+                    let e = drive_strain * s0;
+                    if sign > 0.0 && e >= a || sign < 0.0 && e <= -a {
+                        sign = -sign;
+                        reversals += 1;
+                        for s in slots.iter_mut() {
+                            if let Ctl::Rate(r) = s {
+                                *r = -*r;
+                            }
+                        }
+                    }
+                    if reversals == 2 * stage.cycles && sign > 0.0 && e >= 0.0 {
+                        end = Some("cycles");
+                    }
+                }
+            }
+            if let Some(t) = stage.time {
+                if self.sys.time() - start_time >= t {
+                    end = Some("time");
+                }
+            }
+            if let Some(c) = &until {
+                if steps % 20 == 0 {
+                    let s = self.stress();
+                    let z =
+                        2.0 * self.sys.contact_count() as f64 / self.sys.particles().len() as f64;
+                    if c.holds(
+                        mean_stress(&s),
+                        deviatoric_magnitude(&s),
+                        self.sys.volume_fraction(),
+                        z,
+                    ) {
+                        end = Some("until");
+                    }
+                }
+            }
+            if self.stopped() {
+                end = Some("interrupted");
+            }
+            if end.is_none() && steps >= max_steps {
+                return Err(format!(
+                    "{label}: no end after {steps} steps (strain {drive_strain:.4e}); \
+                     check the stage's strain, time and until"
+                ));
+            }
+            if steps % every == 0 || end.is_some() {
+                self.record(index + 1)?;
+                let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
+                max_inertial = max_inertial.max(i);
+                let fraction = expected.map(|n| (steps as f64 / n).min(1.0));
+                progress(&label, fraction, drive_strain);
+            }
+            if let Some(e) = end {
+                break e;
+            }
+        };
+        if max_inertial > QUASI_STATIC_INERTIAL_NUMBER {
+            self.warnings.push(format!(
+                "{label}: inertial number up to {max_inertial:.2e} > {QUASI_STATIC_INERTIAL_NUMBER:e}: \
+                 not quasi-static (lower the stage's rate)"
+            ));
+        }
+        self.stages.push(StageReport {
+            name: label,
+            steps,
+            end: end.to_string(),
+            max_inertial_number: max_inertial,
+        });
+        Ok(())
+    }
+}

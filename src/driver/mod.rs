@@ -1,0 +1,7 @@
+//! One RVE driven along a scene: [`control`] (the mixed stress/strain control and its
+//! servo), [`experiment`] (preparation, stages, energy bookkeeping, rows), [`probe`]
+//! (the tangent stiffness by strain probes).
+
+pub mod control;
+pub mod experiment;
+pub mod probe;

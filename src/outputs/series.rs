@@ -1,0 +1,155 @@
+//! The series of an element test: one row per output step, as a table with documented
+//! columns and units, written as CSV and Parquet (polars) and NetCDF.
+
+use super::{atomically, Table};
+use crate::driver::experiment::Row;
+use grainlaw_cg::invariants::{six, COMPONENTS};
+use nalgebra::Matrix3;
+use polars::prelude::ParquetWriter;
+use std::path::Path;
+
+/// A column: name, unit (SI for an SI scene), meaning, and how a row gives it.
+pub struct ColumnDef {
+    pub name: String,
+    pub unit: &'static str,
+    pub meaning: String,
+    pub value: Box<dyn Fn(&Row) -> f64>,
+}
+
+fn col(
+    name: &str,
+    unit: &'static str,
+    meaning: &str,
+    value: impl Fn(&Row) -> f64 + 'static,
+) -> ColumnDef {
+    ColumnDef {
+        name: name.to_string(),
+        unit,
+        meaning: meaning.to_string(),
+        value: Box::new(value),
+    }
+}
+
+fn tensor_cols(
+    out: &mut Vec<ColumnDef>,
+    prefix: &str,
+    unit: &'static str,
+    meaning: &str,
+    get: fn(&Row) -> Matrix3<f64>,
+) {
+    for (a, comp) in COMPONENTS.iter().enumerate() {
+        out.push(col(&format!("{prefix}_{comp}"), unit, meaning, move |r| {
+            six(&get(r))[a]
+        }));
+    }
+}
+
+/// Every column of `series.csv`, in order (the README's table is generated from it).
+pub fn columns() -> Vec<ColumnDef> {
+    let mut c = vec![
+        col("stage", "1", "stage index (0: preparation)", |r| {
+            r.stage as f64
+        }),
+        col("step", "1", "time step since the start", |r| r.step as f64),
+        col("time", "s", "simulated time", |r| r.time),
+    ];
+    tensor_cols(
+        &mut c,
+        "strain",
+        "1",
+        "cumulative logarithmic strain of the cell, ½ ln(F Fᵀ), compression negative",
+        |r| r.strain,
+    );
+    tensor_cols(
+        &mut c,
+        "stress",
+        "Pa",
+        "Cauchy stress, tension positive, contact + kinetic (symmetric part)",
+        |r| r.tensors.stress,
+    );
+    c.extend([
+        col(
+            "p",
+            "Pa",
+            "mean stress −tr σ/3, compression positive",
+            |r| r.tensors.p,
+        ),
+        col("q", "Pa", "deviatoric stress sqrt(3/2 s:s)", |r| {
+            r.tensors.q
+        }),
+        col("stress_ratio", "1", "q/p", |r| r.tensors.stress_ratio),
+        col("phi", "1", "volume fraction", |r| r.tensors.volume_fraction),
+        col("coordination", "1", "contacts per particle 2 N_c/N", |r| {
+            r.tensors.coordination
+        }),
+        col(
+            "coordination_corrected",
+            "1",
+            "the same without rattlers (< 4 contacts, removed iteratively)",
+            |r| r.tensors.coordination_corrected,
+        ),
+    ]);
+    tensor_cols(
+        &mut c,
+        "fabric",
+        "1",
+        "Luding's fabric (1/V) Σ_p V_p Σ_c n⊗n",
+        |r| r.tensors.fabric,
+    );
+    c.extend([
+        col("anisotropy", "1", "signed sqrt(3/2 F′:F′), positive along the major compression", |r| r.tensors.anisotropy),
+        col("kinetic_energy", "J", "kinetic energy of the velocity fluctuations (translation + rotation)", |r| r.kinetic_energy),
+        col("elastic_energy", "J", "elastic energy stored in the contacts", |r| r.elastic_energy),
+        col("dissipated_energy", "J", "work of the contact forces not stored elastically, since the preparation", |r| r.dissipated_energy),
+        col("input_work", "J", "work done on the cell by the imposed deformation, ∫ V tr(L σ) dt, since the preparation", |r| r.input_work),
+        col("inertial_number", "1", "I = |D| d̄ / sqrt(p/ρ); quasi-static below 1e-3", |r| r.inertial_number),
+    ]);
+    c
+}
+
+pub fn table(rows: &[Row]) -> Table {
+    let mut t = Table::default();
+    for c in columns() {
+        if c.name == "stage" || c.name == "step" {
+            t.push_u64(&c.name, rows.iter().map(|r| (c.value)(r) as u64).collect());
+        } else {
+            t.push_f64(&c.name, rows.iter().map(|r| (c.value)(r)).collect());
+        }
+    }
+    t
+}
+
+pub fn write_parquet(table: &Table, path: &Path) -> Result<(), String> {
+    let mut frame = table.frame()?;
+    atomically(path, |tmp| {
+        let file = std::fs::File::create(tmp).map_err(|e| format!("{}: {e}", path.display()))?;
+        ParquetWriter::new(file)
+            .finish(&mut frame)
+            .map(|_| ())
+            .map_err(|e| format!("{}: {e}", path.display()))
+    })
+}
+
+/// `series.nc`: dimension `time` (one entry per row), one variable per column with its
+/// `units` and `long_name`, and the scene as run (TOML) as a global attribute.
+pub fn write_netcdf(rows: &[Row], scene_toml: &str, path: &Path) -> Result<(), String> {
+    atomically(path, |tmp| {
+        let e = |err: netcdf::Error| format!("{}: {err}", path.display());
+        let mut file = netcdf::create(tmp).map_err(e)?;
+        file.add_attribute("title", "grainlaw element-test series")
+            .map_err(e)?;
+        file.add_attribute("grainlaw_version", env!("CARGO_PKG_VERSION"))
+            .map_err(e)?;
+        file.add_attribute("scene", scene_toml).map_err(e)?;
+        file.add_dimension("time", rows.len()).map_err(e)?;
+        for c in columns() {
+            let mut v = file.add_variable::<f64>(&c.name, &["time"]).map_err(e)?;
+            v.put_attribute("units", c.unit).map_err(e)?;
+            v.put_attribute("long_name", c.meaning.as_str())
+                .map_err(e)?;
+            let data: Vec<f64> = rows.iter().map(|r| (c.value)(r)).collect();
+            v.put_values(&data, ..).map_err(e)?;
+        }
+        Ok(())
+    })
+}
