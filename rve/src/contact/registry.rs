@@ -68,6 +68,7 @@ slot!(
     default NormalSpec::Linear(LinearSpec::default()), {
     Linear(LinearSpec) = "linear",
     Hertz(HertzSpec) = "hertz",
+    Hysteretic(super::normal::hysteretic::HystereticSpec) = "hysteretic",
 });
 
 slot!(

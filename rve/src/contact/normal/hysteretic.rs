@@ -55,9 +55,9 @@ impl Hysteretic {
         }
     }
 
-    /// k2(δ_max).
+    /// k2(δ_max): k̂2 for a constant k2 (`phi_f` absent) and beyond δ*.
     fn unloading_stiffness(&self, max_overlap: f64, flow_limit: f64) -> f64 {
-        if max_overlap >= flow_limit {
+        if self.phi_f.is_none() || max_overlap >= flow_limit {
             self.k2
         } else {
             self.k1 + (self.k2 - self.k1) * max_overlap / flow_limit

@@ -1,6 +1,7 @@
 //! Normal contact laws, one file each with its spec.
 
 mod hertz;
+pub mod hysteretic;
 mod linear;
 
 pub use hertz::{Hertz, HertzSpec};
