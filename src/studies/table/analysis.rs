@@ -50,16 +50,22 @@ pub fn curves(stage: &Stage, rows: &[Row]) -> Curves {
         deviatoric: vec![],
         volumetric: vec![],
     };
+    // The drive is the length of the path in its driving strain, so that it keeps
+    // growing along an unloading stage after a loading one (`[[sweep.path.then]]`).
+    let mut last = 0.0;
     for r in rows {
         let e = sym(&(r.strain - start));
         let d = deviator(&e);
         c.deviatoric
             .push((2.0 / 3.0 * d.component_mul(&d).sum()).sqrt());
         c.volumetric.push(-e.trace());
-        c.drive.push(match control.drive {
-            Some(k) => e[SLOTS[k]].abs(),
+        let x = match control.drive {
+            Some(k) => e[SLOTS[k]],
             None => *c.deviatoric.last().unwrap(),
-        });
+        };
+        let length = c.drive.last().copied().unwrap_or(0.0) + (x - last).abs();
+        last = x;
+        c.drive.push(length);
     }
     c
 }

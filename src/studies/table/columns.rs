@@ -30,10 +30,13 @@ pub fn state_columns(results: &[StateResult], analysis: &Analysis) -> Vec<StateC
         "target_pressure",
         "stress",
         "preparation target p (NaN: by φ)",
-        &|r| match r.spec {
-            StateSpec::Pressure(p) => p,
-            _ => f64::NAN,
-        },
+        &|r| r.spec.pressure().unwrap_or(f64::NAN),
+    );
+    add(
+        "loose",
+        "1",
+        "1: prepared with sweep.loose.friction (loose), 0: frictionless (dense)",
+        &|r| matches!(r.spec, StateSpec::LoosePressure(_)) as u8 as f64,
     );
     add(
         "target_phi",

@@ -38,7 +38,10 @@ pub fn write_netcdf(
         let series_cols = series::columns();
         for (k, stage) in sweep.sweep.paths.iter().enumerate() {
             let name = path_name(stage);
-            let end = stage.strain.unwrap_or(0.0);
+            let end: f64 = std::iter::once(stage)
+                .chain(&sweep.sweep.then[k])
+                .map(|s| s.strain.unwrap_or(0.0))
+                .sum();
             let grid: Vec<f64> = (0..GRID)
                 .map(|i| end * i as f64 / (GRID - 1) as f64)
                 .collect();
@@ -48,7 +51,7 @@ pub fn write_netcdf(
             g.put_attribute("units", "1").map_err(e)?;
             g.put_attribute(
                 "long_name",
-                "driving strain of the path from the prepared state (magnitude)",
+                "driving strain of the path from the prepared state (length along the path: it grows through an unloading)",
             )
             .map_err(e)?;
             g.put_values(&grid, ..).map_err(e)?;

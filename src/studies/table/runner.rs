@@ -31,9 +31,15 @@ impl SweepRunner<'_> {
         // The states are prepared one from the other (see `SweepScene::states`), so
         // that p(φ) and C*(φ) are those of one packing on one branch.
         let mut prepared: Vec<Experiment> = Vec::new();
+        let mut chain: Vec<StateSpec> = Vec::new();
         for &spec in &self.states {
             let scene = self.sweep.scene(spec);
-            let mut exp = match prepared.last() {
+            // The loose states start from the gas again: a dense packing prepared again
+            // with friction stays dense.
+            let fresh_loose = matches!(spec, StateSpec::LoosePressure(_))
+                && !matches!(chain.last(), Some(StateSpec::LoosePressure(_)));
+            chain.push(spec);
+            let mut exp = match prepared.last().filter(|_| !fresh_loose) {
                 Some(prev) => {
                     let mut e = prev.clone();
                     e.scene = scene;
@@ -49,7 +55,7 @@ impl SweepRunner<'_> {
             prepared.push(exp);
         }
         let probe_spec = self.sweep.sweep.probe.as_ref();
-        let n = self.sweep.sweep.paths.len();
+        let ranges = self.sweep.stage_ranges();
         let bar = self.bar;
         prepared
             .par_iter()
@@ -62,11 +68,13 @@ impl SweepRunner<'_> {
                         t
                     },
                     || {
-                        (0..n)
-                            .into_par_iter()
-                            .map(|k| {
+                        ranges
+                            .par_iter()
+                            .map(|stages| {
                                 let mut e = exp.clone();
-                                e.run_stage(k, &mut |_, _, _| {})?;
+                                for k in stages.clone() {
+                                    e.run_stage(k, &mut |_, _, _| {})?;
+                                }
                                 bar.inc(1);
                                 Ok((e.rows, e.warnings))
                             })

@@ -18,9 +18,27 @@ pub struct Sweep {
     /// Probe the tangent at every state.
     #[serde(default)]
     pub probe: Option<ProbeSpec>,
-    /// Load paths, each run from every state on its own copy.
+    /// Load paths, each run from every state on its own copy: the first stage of each.
     #[serde(default, rename = "path")]
     pub paths: Vec<Stage>,
+    /// Loose states: prepared from the gas with friction, apart from the dense ones.
+    #[serde(default)]
+    pub loose: Option<LooseStates>,
+    /// Per path, the stages run after its first on the same copy (`[[sweep.path.then]]`,
+    /// e.g. the unloading after a loading); taken out of the path tables before they are
+    /// read as stages, so a `Stage` stays what a scene has.
+    #[serde(skip)]
+    pub then: Vec<Vec<Stage>>,
+}
+
+/// `[sweep.loose]`: states prepared from the gas with the preparation friction μ (a
+/// frictional packing jams loose, φ below the frictionless one), compressed to the
+/// highest pressure and unloaded to each lower one, as the dense states are.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LooseStates {
+    pub pressures: Vec<f64>,
+    pub friction: f64,
 }
 
 /// A parsed sweep: the material scene and the sweep.
@@ -35,6 +53,8 @@ pub struct SweepScene {
 pub enum StateSpec {
     Pressure(f64),
     VolumeFraction(f64),
+    /// By pressure, prepared with `sweep.loose.friction`.
+    LoosePressure(f64),
 }
 
 impl StateSpec {
@@ -42,6 +62,15 @@ impl StateSpec {
         match self {
             StateSpec::Pressure(p) => format!("p{p}"),
             StateSpec::VolumeFraction(f) => format!("phi{f}"),
+            StateSpec::LoosePressure(p) => format!("loose_p{p}"),
+        }
+    }
+
+    /// The target pressure, if the state is prepared by pressure.
+    pub fn pressure(&self) -> Option<f64> {
+        match self {
+            StateSpec::Pressure(p) | StateSpec::LoosePressure(p) => Some(*p),
+            StateSpec::VolumeFraction(_) => None,
         }
     }
 }
@@ -57,9 +86,24 @@ impl SweepScene {
                         the load paths go under [[sweep.path]]"
                 .into());
         }
-        let sweep: Sweep = sweep
+        let mut sweep = sweep;
+        let mut then = Vec::new();
+        if let Some(toml::Value::Array(paths)) = sweep.get_mut("path") {
+            for (k, path) in paths.iter_mut().enumerate() {
+                let more = match path.as_table_mut().and_then(|t| t.remove("then")) {
+                    Some(v) => v
+                        .try_into::<Vec<Stage>>()
+                        .map_err(|e| format!("sweep file, [[sweep.path]] {}: then: {e}", k + 1))?,
+                    None => Vec::new(),
+                };
+                then.push(more);
+            }
+        }
+        let mut sweep: Sweep = sweep
             .try_into()
             .map_err(|e| format!("sweep file, [sweep]: {e}"))?;
+        sweep.then = then;
+        sweep.then.resize(sweep.paths.len(), Vec::new());
         let base = Scene::parse_table(table).map_err(|e| format!("sweep file: {e}"))?;
         let s = SweepScene {
             base,
@@ -80,8 +124,29 @@ impl SweepScene {
         let mut f = self.sweep.volume_fractions.clone();
         p.sort_by(|a, b| b.total_cmp(a));
         f.sort_by(f64::total_cmp);
+        let mut loose = self
+            .sweep
+            .loose
+            .as_ref()
+            .map_or(Vec::new(), |l| l.pressures.clone());
+        loose.sort_by(|a, b| b.total_cmp(a));
         let p = p.into_iter().map(StateSpec::Pressure);
         p.chain(f.into_iter().map(StateSpec::VolumeFraction))
+            .chain(loose.into_iter().map(StateSpec::LoosePressure))
+            .collect()
+    }
+
+    /// Per path, the range of its stages in a state's scene (`scene().stages`).
+    pub fn stage_ranges(&self) -> Vec<std::ops::Range<usize>> {
+        let mut start = 0;
+        self.sweep
+            .then
+            .iter()
+            .map(|more| {
+                let r = start..start + 1 + more.len();
+                start = r.end;
+                r
+            })
             .collect()
     }
 
@@ -93,12 +158,23 @@ impl SweepScene {
                 s.preparation.pressure = Some(p);
                 s.preparation.volume_fraction = None;
             }
+            StateSpec::LoosePressure(p) => {
+                s.preparation.pressure = Some(p);
+                s.preparation.volume_fraction = None;
+                s.preparation.friction = self.sweep.loose.as_ref().map_or(0.0, |l| l.friction);
+            }
             StateSpec::VolumeFraction(f) => {
                 s.preparation.pressure = None;
                 s.preparation.volume_fraction = Some(f);
             }
         }
-        s.stages = self.sweep.paths.clone();
+        s.stages = self
+            .sweep
+            .paths
+            .iter()
+            .zip(&self.sweep.then)
+            .flat_map(|(first, more)| std::iter::once(first).chain(more).cloned())
+            .collect();
         s
     }
 
@@ -120,6 +196,16 @@ impl SweepScene {
         }
         if let Some(p) = &self.sweep.probe {
             p.validate("sweep.probe")?;
+        }
+        if let Some(l) = &self.sweep.loose {
+            if l.pressures.is_empty() || !(l.friction > 0.0 && l.friction.is_finite()) {
+                return Err(invalid(
+                    "sweep.loose",
+                    format!("pressures {:?}, friction {}", l.pressures, l.friction),
+                    "at least one pressure and a preparation friction > 0 (a frictionless \
+                     preparation is the dense one)",
+                ));
+            }
         }
         let mut names: Vec<String> = self.sweep.paths.iter().map(path_name).collect();
         names.sort();
