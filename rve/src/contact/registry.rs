@@ -84,6 +84,7 @@ slot!(
     RollingSpec, RollingVisitor: TorqueLaw, PartContext, "contact.rolling",
     default RollingSpec::None(NoTorque {}), {
     None(NoTorque) = "none",
+    Coulomb(super::torque::rolling::RollingSpringSpec) = "coulomb",
 });
 
 slot!(
@@ -91,6 +92,7 @@ slot!(
     TorsionSpec, TorsionVisitor: TorqueLaw, PartContext, "contact.torsion",
     default TorsionSpec::None(NoTorque {}), {
     None(NoTorque) = "none",
+    Coulomb(super::torque::torsion::TorsionSpringSpec) = "coulomb",
 });
 
 /// The scene's `[contact]`: one law per slot, each chosen by name.

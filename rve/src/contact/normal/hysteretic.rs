@@ -211,7 +211,10 @@ impl LawSpec for HystereticSpec {
             self.damping.unwrap_or_default(),
             "one of damping and damping_per_mass",
         )?;
-        for (field, d) in [("damping", self.damping), ("damping_per_mass", self.damping_per_mass)] {
+        for (field, d) in [
+            ("damping", self.damping),
+            ("damping_per_mass", self.damping_per_mass),
+        ] {
             if let Some(d) = d {
                 check(d.is_finite() && d >= 0.0, table, field, d, ">= 0, finite")?;
             }

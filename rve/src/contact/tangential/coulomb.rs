@@ -89,40 +89,19 @@ impl TangentialLaw for CoulombSpring {
         h: &mut SpringHistory,
         dt: f64,
     ) -> Vector3<f64> {
-        // 1. Rotate the spring into the current tangent plane, keeping its length
-        //    (objectivity: a rigid rotation of the pair does not stretch it).
-        let xi = h.spring;
-        let len2 = xi.norm_squared();
-        let mut proj = xi - s.n * s.n.dot(&xi);
-        let plen2 = proj.norm_squared();
-        if plen2 > 0.0 {
-            proj *= (len2 / plen2).sqrt();
-        }
-        // The increment over this step, with the half-step velocity that also moved the
-        // positions, so the spring is the elongation at the end of the step.
-        let xi = proj + s.vt_half * dt;
         let gamma = self.gamma + self.gamma_per_mass * s.m_red;
-        // 2. Test force.
-        let f0 = -xi * self.k - s.vt * gamma;
-        let mu = if h.sliding {
-            self.mu_dynamic
-        } else {
-            self.mu_static
-        };
-        let limit = mu * normal.friction_load;
-        let f0n2 = f0.norm_squared();
-        if f0n2 <= limit * limit {
-            // 3. Stick.
-            h.spring = xi;
-            h.sliding = false;
-            f0
-        } else {
-            // 4. Slide at the dynamic limit; reset the spring to match it.
-            let ft = f0 * (self.mu_dynamic * normal.friction_load / f0n2.sqrt());
-            h.spring = -(ft + s.vt * gamma) / self.k;
-            h.sliding = true;
-            ft
-        }
+        let limits = (self.mu_static, self.mu_dynamic);
+        limited_spring(
+            h,
+            &s.n,
+            &s.vt_half,
+            &s.vt,
+            dt,
+            self.k,
+            gamma,
+            limits,
+            normal.friction_load,
+        )
     }
 
     /// Tangential restitution with a linear normal law, where a closed form exists:
@@ -243,5 +222,53 @@ impl LawSpec for CoulombSpec {
             mu_static: self.friction,
             mu_dynamic: self.dynamic_friction.unwrap_or(self.friction),
         }
+    }
+}
+
+/// One step of a spring-dashpot in the tangent plane with a static/dynamic Coulomb
+/// limit (the lecture's algorithm), for sliding and rolling alike: `v_half` increments
+/// the spring, `v` drives the dashpot, `load` is the normal load the limits multiply.
+/// Returns the force; `h` keeps the spring and whether it slides.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn limited_spring(
+    h: &mut SpringHistory,
+    n: &Vector3<f64>,
+    v_half: &Vector3<f64>,
+    v: &Vector3<f64>,
+    dt: f64,
+    k: f64,
+    gamma: f64,
+    (mu_static, mu_dynamic): (f64, f64),
+    load: f64,
+) -> Vector3<f64> {
+    // 1. Rotate the spring into the current tangent plane, keeping its length
+    //    (objectivity: a rigid rotation of the pair does not stretch it).
+    let xi = h.spring;
+    let len2 = xi.norm_squared();
+    let mut proj = xi - n * n.dot(&xi);
+    let plen2 = proj.norm_squared();
+    if plen2 > 0.0 {
+        proj *= (len2 / plen2).sqrt();
+    }
+    // The increment over this step, with the half-step velocity that also moved the
+    // positions, so the spring is the elongation at the end of the step.
+    let xi = proj + v_half * dt;
+    // 2. Test force.
+    let f0 = -xi * k - v * gamma;
+    let mu = if h.sliding { mu_dynamic } else { mu_static };
+    let limit = mu * load;
+    let f0n2 = f0.norm_squared();
+    if f0n2 <= limit * limit {
+        // 3. Stick.
+        h.spring = xi;
+        h.sliding = false;
+        f0
+    } else {
+        // 4. Slide at the dynamic limit; reset the spring to match it.
+        let ft = f0 * (mu_dynamic * load / f0n2.sqrt());
+        h.spring = -(ft + v * gamma) / k;
+        h.sliding = true;
+        ft
     }
 }

@@ -2,6 +2,7 @@
 
 mod coulomb;
 
+pub(crate) use coulomb::limited_spring;
 pub use coulomb::{CoulombSpec, CoulombSpring, SpringHistory};
 
 use super::error::ContactError;

@@ -1,6 +1,9 @@
 //! Rolling and torsion resistance: torques from the relative rotation, added to both
 //! particles. A scene without them uses [`NoTorque`] (`model = "none"`).
 
+pub mod rolling;
+pub mod torsion;
+
 use super::error::ContactError;
 use super::spec::{LawSpec, PartContext};
 use super::{ContactState, NormalForce, Part};
