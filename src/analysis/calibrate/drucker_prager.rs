@@ -1,0 +1,416 @@
+//! Drucker–Prager in triaxial compression with friction hardening–softening and a
+//! dilatancy that fades with plastic shear (the "strain-softening Mohr–Coulomb" of
+//! geotechnical codes, written in p–q):
+//!
+//! - elasticity: the probed K and G of the state (constant along a path);
+//! - yield: f = |q| − η(ξ) (p + a), a = c cot φ the attraction (c the cohesion);
+//! - hardening in the accumulated plastic shear strain ξ = Σ|Δε_q^p|:
+//!   η(ξ) = η_cs + (η_0 − η_cs + b ξ) exp(−ξ/ξ_r) (from the initial yield η_0, through a
+//!   peak when b > (η_0 − η_cs)/ξ_r, to the critical η_cs);
+//! - non-associated flow: Δε_v^p = −d(ξ) |Δε_q^p|, d(ξ) = (d_0 + d_1 ξ) exp(−ξ/ξ_r)
+//!   (positive d dilates; d → 0 at the critical state).
+//!
+//! The return mapping is implicit (backward Euler in ξ): one scalar equation in Δλ.
+
+use super::{
+    angle_deg, path_error, root, simulate, ElementPath, Material, Parameter, Quality, Test,
+};
+use crate::analysis::fit::{fit, Model};
+use crate::analysis::least_squares::least_squares;
+use serde::Serialize;
+
+/// The plastic parameters (the elastic ones are the state's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hardening {
+    pub eta0: f64,
+    pub eta_cs: f64,
+    pub b: f64,
+    pub xi_r: f64,
+    pub d0: f64,
+    pub d1: f64,
+    /// Attraction a = c cot φ (stress).
+    pub a: f64,
+}
+
+impl Hardening {
+    pub const NAMES: [&'static str; 6] = ["eta0", "eta_cs", "b", "xi_r", "d0", "d1"];
+
+    fn decay(&self, xi: f64) -> f64 {
+        (-xi / self.xi_r.abs().max(1e-9)).exp()
+    }
+
+    pub fn eta(&self, xi: f64) -> f64 {
+        self.eta_cs + (self.eta0 - self.eta_cs + self.b * xi) * self.decay(xi)
+    }
+
+    pub fn dilatancy(&self, xi: f64) -> f64 {
+        (self.d0 + self.d1 * xi) * self.decay(xi)
+    }
+
+    fn from_vec(v: &[f64], a: f64) -> Hardening {
+        Hardening {
+            eta0: v[0],
+            eta_cs: v[1],
+            b: v[2],
+            xi_r: v[3],
+            d0: v[4],
+            d1: v[5],
+            a,
+        }
+    }
+
+    fn to_vec(self) -> Vec<f64> {
+        vec![self.eta0, self.eta_cs, self.b, self.xi_r, self.d0, self.d1]
+    }
+
+    /// The largest η and d over ξ ∈ [0, 20 ξ_r] (sampled finely: both are smooth with
+    /// one extremum).
+    pub fn peaks(&self) -> (f64, f64) {
+        let end = 20.0 * self.xi_r.abs();
+        (0..=4000)
+            .map(|i| end * i as f64 / 4000.0)
+            .fold((f64::NEG_INFINITY, f64::NEG_INFINITY), |(e, d), x| {
+                (e.max(self.eta(x)), d.max(self.dilatancy(x)))
+            })
+    }
+}
+
+/// A material point.
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub law: Hardening,
+    pub k: f64,
+    pub g: f64,
+    pub p: f64,
+    pub q: f64,
+    pub xi: f64,
+}
+
+impl Material for Point {
+    fn p(&self) -> f64 {
+        self.p
+    }
+    fn q(&self) -> f64 {
+        self.q
+    }
+    fn elastic(&self) -> (f64, f64) {
+        (self.k, self.g)
+    }
+    fn update(&mut self, dv: f64, dq: f64) -> Result<(), String> {
+        let (k, g, h) = (self.k, self.g, self.law);
+        let p_tr = self.p + k * dv;
+        let q_tr = self.q + 3.0 * g * dq;
+        let f_tr = q_tr.abs() - h.eta(self.xi) * (p_tr + h.a);
+        if f_tr <= 0.0 {
+            self.p = p_tr;
+            self.q = q_tr;
+            return Ok(());
+        }
+        let xi = self.xi;
+        let f = |dl: f64| {
+            let x = xi + dl;
+            q_tr.abs() - 3.0 * g * dl - h.eta(x) * (p_tr + k * h.dilatancy(x) * dl + h.a)
+        };
+        let hi = q_tr.abs() / (3.0 * g);
+        if f(hi) >= 0.0 {
+            return Err(format!(
+                "Drucker–Prager: no plastic return from p = {p_tr:.4e}, q = {q_tr:.4e} \
+                 (the stress is beyond the apex, p + a ≤ 0)"
+            ));
+        }
+        let dl = root(&f, 0.0, hi);
+        self.q = q_tr.signum() * (q_tr.abs() - 3.0 * g * dl);
+        self.p = p_tr + k * h.dilatancy(xi + dl) * dl;
+        self.xi = xi + dl;
+        Ok(())
+    }
+}
+
+/// The material point at the start of a path, with the state's probed elasticity.
+pub fn start(law: Hardening, path: &ElementPath) -> Result<Point, String> {
+    let (k, g) = path.elastic.ok_or_else(|| {
+        format!(
+            "{}: the state has no probed tangent (the sweep needs [sweep.probe])",
+            path.label
+        )
+    })?;
+    Ok(Point {
+        law,
+        k,
+        g,
+        p: path.p[0],
+        q: path.q[0],
+        xi: 0.0,
+    })
+}
+
+/// Residuals of the law on triaxial paths: q/p and ε_v at every row, each relative to
+/// the DEM curve's largest magnitude.
+fn residuals(law: Hardening, paths: &[&ElementPath]) -> Vec<f64> {
+    let mut r = Vec::new();
+    for path in paths {
+        let pred = start(law, path).and_then(|m| simulate(m, path));
+        let n = path.len();
+        let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
+        let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
+        let (se, sv) = (scale(&eta), scale(&path.eps_v));
+        match pred {
+            Ok(pr) => {
+                for i in 1..n {
+                    r.push((pr.q[i] / pr.p[i] - eta[i]) / se);
+                    r.push((pr.eps_v[i] - path.eps_v[i]) / sv);
+                }
+            }
+            // A start the law cannot follow is infinitely bad: LM steps back.
+            Err(_) => r.extend(std::iter::repeat(f64::INFINITY).take(2 * (n - 1))),
+        }
+    }
+    r
+}
+
+/// A calibrated Drucker–Prager set for one class of states (dense or loose).
+#[derive(Clone, Debug, Serialize)]
+pub struct Calibrated {
+    pub model: &'static str,
+    pub states: &'static str,
+    pub parameters: Vec<Parameter>,
+    /// Derived: peak and critical friction angles, largest dilatancy angle, cohesion.
+    pub derived: Vec<Parameter>,
+    /// Per state the probed elasticity as E and ν (the law's elastic part).
+    pub elastic: Vec<Elastic>,
+    pub quality: Quality,
+    /// Mean stress and volume fraction covered by the paths it was fitted to.
+    pub p_range: (f64, f64),
+    pub phi_range: (f64, f64),
+    #[serde(skip)]
+    pub law: Hardening,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Elastic {
+    pub path: String,
+    pub p: f64,
+    pub youngs: f64,
+    pub poisson: f64,
+    pub bulk: f64,
+    pub shear: f64,
+}
+
+/// The data-driven start: η_cs from the last fifth, the peak and the dilatancy ratio
+/// from the curves, ξ_r from the strain at the peak.
+fn guess(paths: &[&ElementPath], a: f64) -> Hardening {
+    let mut eta_cs = 0.0;
+    let mut eta_peak: f64 = 0.0;
+    let mut q_peak_strain = 0.0;
+    let mut dmax: f64 = f64::NEG_INFINITY;
+    for path in paths {
+        let n = path.len();
+        let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
+        eta_cs += eta[4 * n / 5..].iter().sum::<f64>() / (n - 4 * n / 5) as f64;
+        let k = (0..n).max_by(|&x, &y| eta[x].total_cmp(&eta[y])).unwrap();
+        eta_peak = eta_peak.max(eta[k]);
+        q_peak_strain += path.eps_q[k];
+        let w = (n / 10).max(2);
+        for i in 0..n - w {
+            let dq = path.eps_q[i + w] - path.eps_q[i];
+            if dq > 0.0 {
+                dmax = dmax.max(-(path.eps_v[i + w] - path.eps_v[i]) / dq);
+            }
+        }
+    }
+    let m = paths.len() as f64;
+    eta_cs /= m;
+    let xi_r = (q_peak_strain / m).clamp(2e-3, 5e-2);
+    let e = std::f64::consts::E;
+    let b = 3.0 * (eta_peak - eta_cs).max(0.0) / xi_r;
+    Hardening {
+        eta0: 0.5 * eta_cs,
+        eta_cs,
+        b,
+        xi_r,
+        d0: if dmax > 0.0 { 0.0 } else { dmax },
+        d1: if dmax > 0.0 { e * dmax / xi_r } else { 0.0 },
+        a,
+    }
+}
+
+/// Calibrates on the triaxial `fitted` paths (one class of states); `predicted` are
+/// paths it is then run on without refitting.
+pub fn calibrate(
+    states: &'static str,
+    fitted: &[&ElementPath],
+    predicted: &[&ElementPath],
+) -> Result<Calibrated, String> {
+    if fitted.is_empty() || fitted.iter().any(|p| p.test != Test::Triaxial) {
+        return Err(format!(
+            "Drucker–Prager ({states}): needs drained triaxial paths, got {:?}",
+            fitted.iter().map(|p| &p.label).collect::<Vec<_>>()
+        ));
+    }
+    // The strength envelope q = M (p + a) of the last fifth of every path: the
+    // attraction a (cohesion c = a tan φ) from all pressures at once.
+    let (mut ps, mut qs) = (Vec::new(), Vec::new());
+    for path in fitted {
+        let n = path.len();
+        ps.extend_from_slice(&path.p[4 * n / 5..]);
+        qs.extend_from_slice(&path.q[4 * n / 5..]);
+    }
+    let envelope = if fitted.len() > 1 {
+        fit(Model::Linear, &ps, &qs, None).map_err(|e| format!("envelope: {e}"))?
+    } else {
+        // One pressure cannot separate friction from cohesion: no attraction.
+        crate::analysis::fit::Fit {
+            model: Model::Linear,
+            names: Model::Linear.names().to_vec(),
+            params: vec![0.0, qs.iter().sum::<f64>() / ps.iter().sum::<f64>()],
+            uncertainty: vec![0.0, 0.0],
+            rms_residual: f64::NAN,
+            points: ps.len(),
+            iterations: 0,
+            x_range: (0.0, 0.0),
+        }
+    };
+    let a = envelope.params[0] / envelope.params[1];
+    let start_law = guess(fitted, a);
+    let ls = least_squares(
+        &format!("Drucker–Prager ({states})"),
+        &|v| residuals(Hardening::from_vec(v, a), fitted),
+        start_law.to_vec(),
+    )?;
+    let law = Hardening::from_vec(&ls.params, a);
+    let mut fitted_errors = Vec::new();
+    for path in fitted {
+        fitted_errors.push(path_error(path, &simulate(start(law, path)?, path)?));
+    }
+    let mut predicted_errors = Vec::new();
+    for path in predicted {
+        predicted_errors.push(path_error(path, &simulate(start(law, path)?, path)?));
+    }
+    let (eta_peak, d_peak) = law.peaks();
+    let phi_cs = angle_deg(law.eta_cs);
+    let cohesion = a * phi_cs.to_radians().tan();
+    let par = |symbol, value, unc: Option<f64>, unit, meaning| Parameter {
+        symbol,
+        value,
+        uncertainty: unc,
+        unit,
+        meaning,
+    };
+    let u = &ls.uncertainty;
+    let parameters = vec![
+        par(
+            "eta0",
+            law.eta0,
+            Some(u[0]),
+            "1",
+            "q/p at first yield (ξ = 0)",
+        ),
+        par(
+            "eta_cs",
+            law.eta_cs,
+            Some(u[1]),
+            "1",
+            "critical q/p (ξ → ∞)",
+        ),
+        par(
+            "b",
+            law.b,
+            Some(u[2]),
+            "1",
+            "hardening slope of η(ξ) at the start",
+        ),
+        par(
+            "xi_r",
+            law.xi_r,
+            Some(u[3]),
+            "1",
+            "plastic shear strain scale of hardening, softening and dilatancy",
+        ),
+        par(
+            "d0",
+            law.d0,
+            Some(u[4]),
+            "1",
+            "dilatancy −dε_v^p/dε_q^p at ξ = 0 (positive: dilation)",
+        ),
+        par(
+            "d1",
+            law.d1,
+            Some(u[5]),
+            "1",
+            "growth of the dilatancy with ξ",
+        ),
+        par(
+            "a",
+            a,
+            Some(envelope.uncertainty[0] / envelope.params[1]),
+            "stress",
+            "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
+        ),
+    ];
+    let derived = vec![
+        par(
+            "phi_peak_deg",
+            angle_deg(eta_peak),
+            None,
+            "deg",
+            "peak friction angle asin(3η_peak/(6+η_peak))",
+        ),
+        par("phi_cs_deg", phi_cs, None, "deg", "critical friction angle"),
+        par(
+            "psi_deg",
+            angle_deg(d_peak),
+            None,
+            "deg",
+            "largest dilatancy angle asin(3d/(6+d))",
+        ),
+        par(
+            "cohesion",
+            cohesion,
+            None,
+            "stress",
+            "Mohr–Coulomb cohesion c = a tan φ_cs",
+        ),
+    ];
+    let elastic = fitted
+        .iter()
+        .chain(predicted)
+        .filter_map(|path| {
+            path.elastic.map(|(k, g)| {
+                let (e, nu) = super::young_poisson(k, g);
+                Elastic {
+                    path: path.label.clone(),
+                    p: path.p[0],
+                    youngs: e,
+                    poisson: nu,
+                    bulk: k,
+                    shear: g,
+                }
+            })
+        })
+        .collect();
+    let range = |f: &dyn Fn(&ElementPath) -> Vec<f64>| {
+        fitted
+            .iter()
+            .flat_map(|p| f(p))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    Ok(Calibrated {
+        model: "drucker_prager",
+        states,
+        parameters,
+        derived,
+        elastic,
+        quality: Quality {
+            rms_residual: ls.rms_residual,
+            iterations: ls.iterations,
+            fitted: fitted_errors,
+            predicted: predicted_errors,
+        },
+        p_range: range(&|p| p.p.clone()),
+        phi_range: range(&|p| p.e.iter().map(|e| 1.0 / (1.0 + e)).collect()),
+        law,
+    })
+}
