@@ -36,6 +36,9 @@ pub struct CollisionMeasurement {
     pub contact_duration: f64,
     pub restitution: f64,
     pub max_overlap: f64,
+    /// The overlap where the normal force first vanishes on unloading: the plastic
+    /// overlap δ0 of a plastic law; 0 when the force vanishes only at parting.
+    pub zero_force_overlap: f64,
     /// `None` for a head-on impact.
     pub tangential_restitution: Option<f64>,
     pub dt: f64,
@@ -110,10 +113,16 @@ pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasureme
         let p = s.particles();
         2.0 * r - (p.x[0] - p.x[1]).norm()
     };
+    // The normal force on the first sphere (repulsive positive).
+    let normal_force = |s: &dyn Rve| {
+        let p = s.particles();
+        p.force[0].dot(&(p.x[0] - p.x[1]).normalize())
+    };
     let mut prev = overlap(&*sys);
     let mut start = None;
     let mut end = None;
     let mut samples: Vec<(f64, f64)> = Vec::new(); // (time, overlap) while in contact
+    let mut forces: Vec<f64> = Vec::new(); // the normal force at each sample
     let max_steps = (200.0 * spec.dt_fraction) as u64 + 100;
     for _ in 0..max_steps {
         let t0 = sys.time();
@@ -125,6 +134,7 @@ pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasureme
         if start.is_some() {
             if d > 0.0 {
                 samples.push((sys.time(), d));
+                forces.push(normal_force(&*sys));
             } else {
                 end = Some(t0 + dt * prev / (prev - d));
                 break;
@@ -135,7 +145,7 @@ pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasureme
     let (Some(t_start), Some(t_end)) = (start, end) else {
         return Err(EngineError::Unstable {
             step: sys.counters().steps,
-            what: "the spheres did not separate within 200 contact durations (overdamped or adhesive law?)".into(),
+            what: "the spheres did not separate within 200 contact durations (overdamped, or an adhesive law that makes them stick)".into(),
         });
     };
     // The last contact impulse is split over two half kicks: read the velocities once
@@ -158,10 +168,29 @@ pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasureme
         contact_duration: t_end - t_start,
         restitution,
         max_overlap: parabolic_max(&samples),
+        zero_force_overlap: zero_force_overlap(&samples, &forces),
         tangential_restitution,
         dt,
         steps_in_contact: samples.len() as u64,
     })
+}
+
+/// The overlap where the normal force first vanishes after the largest overlap, by
+/// linear interpolation between the samples around the sign change (0 when the force
+/// stays positive until the spheres part).
+fn zero_force_overlap(samples: &[(f64, f64)], forces: &[f64]) -> f64 {
+    let peak = samples
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+        .map_or(0, |(k, _)| k);
+    (peak + 1..forces.len())
+        .find(|&k| forces[k] <= 0.0)
+        .map_or(0.0, |k| {
+            let (d0, d1) = (samples[k - 1].1, samples[k].1);
+            let (f0, f1) = (forces[k - 1], forces[k]);
+            d0 + (d1 - d0) * f0 / (f0 - f1)
+        })
 }
 
 /// The vertex of the parabola through the largest sample and its neighbours.

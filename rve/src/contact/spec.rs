@@ -82,5 +82,8 @@ pub struct ClosedForm {
     pub contact_duration: Option<f64>,
     pub restitution: Option<f64>,
     pub max_overlap: Option<f64>,
+    /// The overlap where the normal force first vanishes on unloading (the plastic
+    /// overlap of a plastic law).
+    pub zero_force_overlap: Option<f64>,
     pub tangential_restitution: Option<f64>,
 }

@@ -98,6 +98,7 @@ impl NormalLaw for Hertz {
             // Damped Hertz has no closed-form restitution: the target e, which the law
             // reaches to about 1e-2.
             restitution: Some(self.restitution),
+            zero_force_overlap: elastic.then_some(0.0),
             tangential_restitution: None,
         }
     }

@@ -47,10 +47,13 @@ pub struct PlasticHistory {
 }
 
 impl Hysteretic {
-    /// δ* of a contact with a12 (the plastic-flow limit; infinite for a constant k2).
-    fn flow_limit(&self, a12: f64) -> f64 {
+    /// δ* of a pair of effective radius R* (the plastic-flow limit; infinite for a
+    /// constant k2). The length φ_f multiplies is the pair's effective diameter 2R*, a
+    /// constant of the pair (MercuryDPM's choice; Luding's a12 = 2 a_i a_j/(a_i + a_j)
+    /// differs from it by O(δ/r)).
+    fn flow_limit(&self, r_eff: f64) -> f64 {
         match self.phi_f {
-            Some(phi_f) => self.k2 / (self.k2 - self.k1) * phi_f * a12,
+            Some(phi_f) => self.k2 / (self.k2 - self.k1) * phi_f * 2.0 * r_eff,
             None => f64::INFINITY,
         }
     }
@@ -66,7 +69,7 @@ impl Hysteretic {
 
     /// The plastic overlap δ0 = (1 − k1/k2) δ_max of a contact with history `h`.
     pub fn plastic_overlap(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
-        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.a12()));
+        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
         (1.0 - self.k1 / k2) * h.max_overlap
     }
 }
@@ -79,7 +82,7 @@ impl Part for Hysteretic {
     /// ½ kc δ², counted negative: it is released, not stored, when the contact opens).
     fn energy(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
         let d = s.overlap;
-        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.a12()));
+        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
         let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
         let f = k2 * (d - d0);
         if f > -self.kc * d {
@@ -98,7 +101,7 @@ impl NormalLaw for Hysteretic {
     #[inline(always)]
     fn force(&self, s: &ContactState, h: &mut PlasticHistory) -> NormalForce {
         let d = s.overlap;
-        let limit = self.flow_limit(s.a12());
+        let limit = self.flow_limit(s.r_eff);
         if d > h.max_overlap && h.max_overlap < limit {
             h.max_overlap = d.min(limit);
         }
@@ -129,24 +132,43 @@ impl NormalLaw for Hysteretic {
         }
     }
 
-    /// Without adhesion, dashpot or k2(δ_max), a collision at speed v: loading on k1 to
-    /// δ_max = v sqrt(m/k1), unloading on k2 to δ0 = (1 − k1/k2) δ_max and leaving at
-    /// e v with e = sqrt(k1/k2); the overlap closes after a free flight δ0/(e v), so it
-    /// lasts π/2 [sqrt(m/k1) + sqrt(m/k2)] + δ0/(e v).
-    fn closed_form(&self, m_red: f64, _r_eff: f64, speed: f64) -> ClosedForm {
-        if self.kc != 0.0 || self.phi_f.is_some() || self.dashpot != Dashpot::default() {
+    /// A collision at speed v without a dashpot, by the energy balance of the lecture
+    /// (Luding 2008): loading on k1 to δ_max = v sqrt(m/k1) (beyond δ*, on to δ* and
+    /// elastically on the k̂2 branch), unloading on k2(δ_max) to δ0 = (1 − k1/k2) δ_max
+    /// returns ½ k2 (δ_max − δ0)², and the adhesive branch takes back the triangle
+    /// ½ kc δ_min δ0 with δ_min = (k2 − k1)/(k2 + kc) δ_max:
+    /// e² = [k2 (δ_max − δ0)² − kc δ_min δ0] / (m v²); without adhesion and with a
+    /// constant k2, e = sqrt(k1/k2). The pair sticks (e = 0) where e² ≤ 0. The duration
+    /// has a closed form only without adhesion and with a constant k2:
+    /// π/2 [sqrt(m/k1) + sqrt(m/k2)] + δ0/(e v) (the overlap closes in free flight).
+    fn closed_form(&self, m_red: f64, r_eff: f64, speed: f64) -> ClosedForm {
+        if self.dashpot != Dashpot::default() {
             return ClosedForm::default();
         }
-        let e = (self.k1 / self.k2).sqrt();
-        let dmax = speed * (m_red / self.k1).sqrt();
-        let d0 = (1.0 - self.k1 / self.k2) * dmax;
+        let limit = self.flow_limit(r_eff);
+        let first = speed * (m_red / self.k1).sqrt();
+        // (largest overlap, its history value δ_max, k2 and δ0)
+        let (dmax, history, k2, d0) = if first <= limit {
+            let k2 = self.unloading_stiffness(first, limit);
+            (first, first, k2, (1.0 - self.k1 / k2) * first)
+        } else {
+            let d0 = (1.0 - self.k1 / self.k2) * limit;
+            let rest = (m_red * speed * speed - self.k1 * limit * limit) / self.k2;
+            let dmax = d0 + ((limit - d0).powi(2) + rest).sqrt();
+            (dmax, limit, self.k2, d0)
+        };
+        let dmin = (k2 - self.k1) / (k2 + self.kc) * history;
+        let e2 = (k2 * (dmax - d0).powi(2) - self.kc * dmin * d0) / (m_red * speed * speed);
+        let e = e2.max(0.0).sqrt();
         let half = std::f64::consts::FRAC_PI_2;
+        let duration = (self.kc == 0.0 && self.phi_f.is_none()).then(|| {
+            half * ((m_red / self.k1).sqrt() + (m_red / self.k2).sqrt()) + d0 / (e * speed)
+        });
         ClosedForm {
-            contact_duration: Some(
-                half * ((m_red / self.k1).sqrt() + (m_red / self.k2).sqrt()) + d0 / (e * speed),
-            ),
+            contact_duration: duration,
             restitution: Some(e),
             max_overlap: Some(dmax),
+            zero_force_overlap: Some(d0),
             tangential_restitution: None,
         }
     }

@@ -129,6 +129,8 @@ impl NormalLaw for LinearSpringDashpot {
                 contact_duration: Some(t_c),
                 restitution: Some(e),
                 max_overlap: Some(dmax),
+                // Without a dashpot the force vanishes only at parting.
+                zero_force_overlap: (self.damping(m_red) == 0.0).then_some(0.0),
                 tangential_restitution: None,
             },
             None => ClosedForm::default(),
