@@ -71,3 +71,68 @@ fn hysteretic_restitution_overlap_and_duration() {
         assert!(fine[k] < 5e-5, "{what} at t_c/200: {:e}", fine[k]);
     }
 }
+
+/// Issue 11, item 4: a dense packing with the adhesive law and rolling and torsion
+/// resistance runs an element test (frictionless preparation to p = 100, then 1 % of
+/// triaxial compression) with no NaN anywhere in the series, and 1 and 2 threads give
+/// the same series bit for bit (the kernel evaluates each pair once and sums per
+/// particle in a fixed order, whatever the law).
+#[test]
+fn adhesive_rolling_packing_runs_an_element_test_thread_independently() {
+    use grainlaw::cli::run::run_scene;
+    use grainlaw::scene::Scene;
+    let scene = Scene::from_toml(
+        r#"
+seed = 4
+[particles]
+count = 200
+[contact.normal]
+model = "hysteretic"
+loading_stiffness = 5e4
+unloading_stiffness = 1e5
+adhesion_stiffness = 1e4
+damping_per_mass = 50.0
+[contact.tangential]
+model = "coulomb"
+friction = 0.5
+[contact.rolling]
+model = "coulomb"
+friction = 0.1
+[contact.torsion]
+model = "coulomb"
+friction = 0.1
+[preparation]
+pressure = 100.0
+[[stage]]
+path = "triaxial"
+rate = 1e-4
+strain = 0.01
+[output]
+rows_per_stage = 20
+plot = false
+parquet = false
+netcdf = false
+"#,
+    )
+    .expect("a valid scene");
+    let run = |threads: usize| {
+        let out = std::env::temp_dir().join(format!(
+            "grainlaw_laws_threads{threads}_{}",
+            std::process::id()
+        ));
+        let outcome = run_scene(&scene, &out, true, Some(threads)).expect("the test runs");
+        let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+        (outcome, series)
+    };
+    let (one, series_one) = run(1);
+    let (_, series_two) = run(2);
+    assert!(one.rows.len() > 10, "rows were written");
+    for row in &one.rows {
+        let s = row.tensors.stress;
+        assert!(s.iter().all(|x| x.is_finite()), "finite stress at step {}", row.step);
+        assert!(row.tensors.p > 0.0, "the packing carries load at step {}", row.step);
+    }
+    assert!(!series_one.contains("NaN") && !series_one.contains("inf"));
+    assert_eq!(series_one, series_two, "1 and 2 threads differ");
+}
