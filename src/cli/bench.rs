@@ -32,6 +32,11 @@ pub struct BenchArgs {
     /// Folder with pack_N1000.data.gz and pack_N8000.data.gz.
     #[arg(long, default_value = "data/packings")]
     pub packings: PathBuf,
+    /// Benchmark what the contact law costs instead: the frictionless linear kernel
+    /// against the full one (hysteretic adhesive + Coulomb friction + rolling + torsion),
+    /// alternating, on the same packing, dt and shear, at each size.
+    #[arg(long)]
+    pub kernels: bool,
     /// Benchmark coarse graining instead: the tensors of a ~1e5-contact snapshot and the
     /// fields of a 1.2e4-particle snapshot on a 32³ grid, with 1 and with --threads
     /// threads (the 1-thread run is the baseline of the ratio).
@@ -82,7 +87,7 @@ pub fn packing(dir: &Path, n: usize) -> Result<Packing, String> {
 /// The benchmark scene as a system: the LAMMPS law and dt, sheared at `SHEAR_RATE`.
 /// LAMMPS adds the streaming profile with `velocity ramp` and keeps it with `remap v`;
 /// here it is the affine field L x, implicit in the fluctuation velocities.
-fn sheared_system(pack: Packing) -> Result<Box<dyn Rve>, String> {
+fn sheared_system(pack: Packing, contact: &ContactSpec) -> Result<Box<dyn Rve>, String> {
     let options = Options {
         time_step: TimeStepPolicy {
             dt: Some(LAMMPS_DT),
@@ -93,7 +98,7 @@ fn sheared_system(pack: Packing) -> Result<Box<dyn Rve>, String> {
     };
     // No part of this law depends on the mean pair (the dashpots are per unit mass).
     let pair = MeanPair::of_spheres(0.5, 6.0 / std::f64::consts::PI);
-    let law = lammps_contact().build(&pair).map_err(|e| e.to_string())?;
+    let law = contact.build(&pair).map_err(|e| e.to_string())?;
     let mut sys = law
         .system(pack.particles, pack.cell, options)
         .map_err(|e| e.to_string())?;
@@ -105,7 +110,12 @@ fn sheared_system(pack: Packing) -> Result<Box<dyn Rve>, String> {
 
 /// Particle-steps per second of grainlaw on the scene.
 pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
-    let mut sys = sheared_system(pack.clone())?;
+    run_law(pack, &lammps_contact(), steps)
+}
+
+/// Particle-steps per second and coordination of the scene with the law `contact`.
+fn run_law(pack: &Packing, contact: &ContactSpec, steps: u64) -> Result<(f64, f64), String> {
+    let mut sys = sheared_system(pack.clone(), contact)?;
     // A few untimed steps first, as LAMMPS' `run 0` set-up is untimed too.
     sys.run(20).map_err(|e| e.to_string())?;
     let t0 = Instant::now();
@@ -179,7 +189,7 @@ pub fn run_lammps(pack: &Packing, n: usize, steps: u64) -> Result<f64, String> {
 /// A snapshot of the benchmark scene tiled `k` times, after a few sheared steps.
 fn cg_snapshot(args: &BenchArgs, tiles: [usize; 3]) -> Result<grainlaw_cg::Snapshot, String> {
     let pack = packing(&args.packings, 1000)?.tiled(tiles[0], tiles[1], tiles[2]);
-    let mut sys = sheared_system(pack)?;
+    let mut sys = sheared_system(pack, &lammps_contact())?;
     sys.run(10).map_err(|e| e.to_string())?;
     Ok(sys.snapshot())
 }
@@ -249,9 +259,83 @@ fn run_cg(args: &BenchArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The cheapest and the dearest kernel of the catalogue with the benchmark's stiffness
+/// (k_n = 1e5; the hysteretic law's k̂2 = 1e5, k1 = k̂2/2, kc = k1/5, so dt stays
+/// within both laws' limits).
+fn kernel_laws() -> [(&'static str, ContactSpec); 2] {
+    let frictionless = ContactSpec {
+        normal: NormalSpec::Linear(LinearSpec {
+            stiffness: Some(1e5),
+            damping_per_mass: Some(200.0),
+            ..LinearSpec::default()
+        }),
+        tangential: TangentialSpec::None(Default::default()),
+        ..ContactSpec::default()
+    };
+    let full: ContactSpec = toml::from_str(
+        r#"
+        [normal]
+        model = "hysteretic"
+        loading_stiffness = 5e4
+        unloading_stiffness = 1e5
+        adhesion_stiffness = 1e4
+        damping_per_mass = 200.0
+        [tangential]
+        model = "coulomb"
+        damping_ratio = 0.5
+        [rolling]
+        model = "coulomb"
+        damping_ratio = 0.5
+        [torsion]
+        model = "coulomb"
+        damping_ratio = 0.5
+        "#,
+    )
+    .expect("the full law's tables are valid");
+    [
+        ("linear, frictionless", frictionless),
+        ("hysteretic+coulomb+rolling+torsion", full),
+    ]
+}
+
+fn run_kernels(args: &BenchArgs) -> Result<(), String> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.max(1))
+        .build()
+        .map_err(|e| e.to_string())?;
+    let laws = kernel_laws();
+    println!(
+        "scene: periodic simple shear, phi = 0.64, dt = {LAMMPS_DT}; three alternating rounds"
+    );
+    println!(
+        "{:>7} {:>7} {:>24} {:>24} {:>8}",
+        "N", "steps", "frictionless [p-steps/s]", "full [p-steps/s]", "ratio"
+    );
+    for &n in &args.sizes {
+        let pack = packing(&args.packings, n)?;
+        let steps = ((args.work / n as f64) as u64).max(200);
+        let mut ratios = Vec::new();
+        for _ in 0..3 {
+            let (cheap, _) = pool.install(|| run_law(&pack, &laws[0].1, steps))?;
+            let (dear, _) = pool.install(|| run_law(&pack, &laws[1].1, steps))?;
+            ratios.push(cheap / dear);
+            println!(
+                "{n:>7} {steps:>7} {cheap:>24.3e} {dear:>24.3e} {:>8.2}",
+                cheap / dear
+            );
+        }
+        ratios.sort_by(f64::total_cmp);
+        println!("{n:>7} median ratio {:.2}", ratios[1]);
+    }
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs) -> Result<(), String> {
     if args.cg {
         return run_cg(args);
+    }
+    if args.kernels {
+        return run_kernels(args);
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.max(1))
