@@ -151,6 +151,8 @@ pub struct AtomFrame {
 pub struct PairFrame {
     pub timestep: u64,
     pub pairs: Vec<(u64, u64, Vector3<f64>)>,
+    /// The 1-based line of each pair, for messages about it.
+    pub lines: Vec<usize>,
 }
 
 fn open(path: &Path) -> Result<Vec<String>, DumpError> {
@@ -210,6 +212,7 @@ struct FrameHeader {
     time: Option<f64>,
     count: usize,
     cell: Option<(Matrix3<f64>, Vector3<f64>)>,
+    box_line: usize,
     columns: Vec<String>,
     columns_line: usize,
 }
@@ -220,6 +223,7 @@ fn read_header(l: &mut Lines, body: &str) -> Result<Option<FrameHeader>, DumpErr
         time: None,
         count: 0,
         cell: None,
+        box_line: 0,
         columns: Vec::new(),
         columns_line: 0,
     };
@@ -248,10 +252,15 @@ fn read_header(l: &mut Lines, body: &str) -> Result<Option<FrameHeader>, DumpErr
             h.timestep = l.number("the timestep")?;
             seen_timestep = true;
         } else if item == "TIME" {
-            h.time = Some(l.number("the time")?);
+            let t: f64 = l.number("the time")?;
+            if !t.is_finite() {
+                return Err(l.error(l.at, format!("the time is {t} (valid: finite)")));
+            }
+            h.time = Some(t);
         } else if item.starts_with("NUMBER OF") {
             h.count = l.number("the number of rows")?;
         } else if let Some(bounds) = item.strip_prefix("BOX BOUNDS") {
+            h.box_line = k;
             h.cell = Some(read_box(l, bounds)?);
         } else if let Some(cols) = item.strip_prefix(body) {
             h.columns = cols.split_whitespace().map(str::to_string).collect();
@@ -278,6 +287,9 @@ fn read_box(l: &mut Lines, flags: &str) -> Result<(Matrix3<f64>, Vector3<f64>), 
             .map(|t| t.parse::<f64>())
             .collect::<Result<_, _>>()
             .map_err(|_| l.error(k, format!("box bounds `{line}` are not numbers")))?;
+        if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+            return Err(l.error(k, format!("box bounds `{line}`: {bad} (valid: finite)")));
+        }
         let want = if triclinic { 3 } else { 2 };
         if v.len() != want {
             return Err(l.error(
@@ -319,6 +331,15 @@ fn parse_row(l: &Lines, k: usize, line: &str, width: usize) -> Result<Vec<f64>, 
     Ok(v)
 }
 
+/// An atom id: a whole number ≥ 0 (a cast would turn −1, 2.5 or NaN into some id).
+fn atom_id(l: &Lines, k: usize, v: f64) -> Result<u64, DumpError> {
+    if v.fract() == 0.0 && (0.0..9.007e15).contains(&v) {
+        Ok(v as u64)
+    } else {
+        Err(l.error(k, format!("atom id {v} is not a whole number >= 0")))
+    }
+}
+
 /// Reads every frame of a LAMMPS/LIGGGHTS `dump custom` of atoms.
 pub fn read_atoms(path: &Path) -> Result<Vec<AtomFrame>, DumpError> {
     let text = open(path)?;
@@ -332,6 +353,23 @@ pub fn read_atoms(path: &Path) -> Result<Vec<AtomFrame>, DumpError> {
         let (cell, origin) = h
             .cell
             .ok_or_else(|| l.error(h.columns_line, "the frame has no `ITEM: BOX BOUNDS`"))?;
+        if h.count == 0 {
+            return Err(l.error(
+                h.columns_line,
+                format!("timestep {}: the frame has no atoms", h.timestep),
+            ));
+        }
+        let volume = cell.determinant();
+        if !(volume > 0.0 && volume.is_finite() && cell.try_inverse().is_some()) {
+            return Err(l.error(
+                h.box_line,
+                format!(
+                    "timestep {}: the box is singular (volume {volume:e}); \
+                     each bound pair needs hi > lo",
+                    h.timestep
+                ),
+            ));
+        }
         let find = |names: &[&str]| h.columns.iter().position(|c| names.contains(&c.as_str()));
         let require = |names: &[&str]| {
             find(names).ok_or_else(|| {
@@ -381,11 +419,35 @@ pub fn read_atoms(path: &Path) -> Result<Vec<AtomFrame>, DumpError> {
             velocities: Vec::with_capacity(h.count),
             angular_velocities: Vec::with_capacity(h.count),
         };
+        let mut seen: HashMap<u64, usize> = HashMap::with_capacity(h.count);
         for _ in 0..h.count {
             let (k, line) = l.next("an atom row")?;
             let v = parse_row(&l, k, line, h.columns.len())?;
+            let atom = atom_id(&l, k, v[id])?;
+            if let Some(first) = seen.insert(atom, k) {
+                return Err(l.error(
+                    k,
+                    format!("atom id {atom} appears twice in this frame (first on line {first})"),
+                ));
+            }
+            let mut used = vec![("position", pos.to_vec()), ("velocity", vel.to_vec())];
+            used.push(("radius/diameter and mass", vec![size, mass]));
+            if let Some(o) = omega {
+                used.push(("angular velocity", o.to_vec()));
+            }
+            for (what, cols) in used {
+                if let Some(&c) = cols.iter().find(|&&c| !v[c].is_finite()) {
+                    return Err(l.error(
+                        k,
+                        format!(
+                            "atom {atom}: {what} column `{}` is {} (valid: finite)",
+                            h.columns[c], v[c]
+                        ),
+                    ));
+                }
+            }
             let p = Vector3::new(v[pos[0]], v[pos[1]], v[pos[2]]);
-            f.ids.push(v[id] as u64);
+            f.ids.push(atom);
             f.positions.push(if scaled { origin + cell * p } else { p });
             let r = if diameter { 0.5 * v[size] } else { v[size] };
             if !(r > 0.0 && v[mass] > 0.0) {
@@ -441,18 +503,39 @@ pub fn read_pairs(path: &Path, roles: &[ContactRole]) -> Result<Vec<PairFrame>, 
             ));
         }
         let mut pairs = Vec::with_capacity(h.count);
+        let mut lines = Vec::with_capacity(h.count);
         for _ in 0..h.count {
             let (k, line) = l.next("a pair row")?;
             let v = parse_row(&l, k, line, roles.len())?;
+            let (a, b) = (atom_id(&l, k, v[i1])?, atom_id(&l, k, v[i2])?);
+            if a == b {
+                return Err(l.error(
+                    k,
+                    format!("pair {a} {b}: an atom cannot be in contact with itself"),
+                ));
+            }
+            let force_columns = f.iter().chain(ft.iter().flatten());
+            if let Some(&c) = force_columns.clone().find(|&&c| !v[c].is_finite()) {
+                return Err(l.error(
+                    k,
+                    format!(
+                        "pair {a} {b}: force column {} is {} (valid: finite)",
+                        c + 1,
+                        v[c]
+                    ),
+                ));
+            }
             let mut force = Vector3::new(v[f[0]], v[f[1]], v[f[2]]);
             if let Some(t) = ft {
                 force += Vector3::new(v[t[0]], v[t[1]], v[t[2]]);
             }
-            pairs.push((v[i1] as u64, v[i2] as u64, force));
+            pairs.push((a, b, force));
+            lines.push(k);
         }
         frames.push(PairFrame {
             timestep: h.timestep,
             pairs,
+            lines,
         });
     }
     Ok(frames)
@@ -511,14 +594,29 @@ fn snapshot(
     l: &Matrix3<f64>,
 ) -> Result<Snapshot, DumpError> {
     let index: HashMap<u64, usize> = a.ids.iter().enumerate().map(|(k, &id)| (id, k)).collect();
-    let h_inv = a.cell.try_inverse().ok_or_else(|| DumpError {
-        file: pairs_path.to_path_buf(),
+    // The atoms reader refuses a singular box and an empty frame; these guard frames
+    // built by hand, and sums that overflow.
+    let atoms_error = |message: String| DumpError {
+        file: PathBuf::from("(atoms dump)"),
         line: 0,
-        message: format!("timestep {}: the box is singular", a.timestep),
+        message,
+    };
+    let h_inv = a.cell.try_inverse().ok_or_else(|| {
+        atoms_error(format!(
+            "timestep {}: the atoms dump's box is singular",
+            a.timestep
+        ))
     })?;
     let n = a.positions.len() as f64;
     let x_mean = a.positions.iter().sum::<Vector3<f64>>() / n;
     let v_mean = a.velocities.iter().sum::<Vector3<f64>>() / n;
+    if !(x_mean.iter().chain(v_mean.iter()).all(|c| c.is_finite()) && n > 0.0) {
+        return Err(atoms_error(format!(
+            "timestep {}: the mean position or velocity of the atoms is not finite \
+             (no atoms, or values too large to sum)",
+            a.timestep
+        )));
+    }
     let velocities = a
         .velocities
         .iter()
@@ -528,11 +626,12 @@ fn snapshot(
     let contacts = p
         .pairs
         .iter()
-        .map(|&(id1, id2, force)| {
+        .enumerate()
+        .map(|(row, &(id1, id2, force))| {
             let find = |id: u64| {
                 index.get(&id).copied().ok_or_else(|| DumpError {
                     file: pairs_path.to_path_buf(),
-                    line: 0,
+                    line: p.lines.get(row).copied().unwrap_or(0),
                     message: format!(
                         "timestep {}: pair names atom id {id}, which the atoms dump lacks",
                         a.timestep
