@@ -13,6 +13,12 @@ pub struct Packing {
     pub cell: Cell,
 }
 
+/// An atom id of a data file: a whole number (LAMMPS writes ids as integers).
+fn data_id(text: &str, at: usize) -> Result<u64, String> {
+    text.parse::<u64>()
+        .map_err(|_| format!("line {at}: atom id '{text}' is not a whole number >= 0"))
+}
+
 impl Packing {
     /// Replicate the cell `nx × ny × nz` times: a valid packing of `nx ny nz N` spheres
     /// at the same volume fraction (used to scale benchmark scenes).
@@ -58,22 +64,34 @@ impl Packing {
         Self::parse_lammps_data(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 
+    /// Parses the text of a data file. A file cut short (fewer atom or velocity rows
+    /// than the header's `N atoms`, a row cut mid-line) is refused with the line and
+    /// what is missing, as are non-finite numbers, repeated ids and sizes ≤ 0.
     pub fn parse_lammps_data(text: &str) -> Result<Packing, String> {
         let mut lo = [0.0; 3];
         let mut len = [0.0; 3];
         let mut tilt = [0.0; 3];
+        let mut declared: Option<(usize, usize)> = None;
         let mut atoms: Vec<(u64, f64, f64, Vector3<f64>)> = Vec::new();
+        let mut atom_line: std::collections::HashMap<u64, usize> = Default::default();
         let mut vel: std::collections::HashMap<u64, (Vector3<f64>, Vector3<f64>)> =
             Default::default();
+        let mut velocities_seen = false;
         let mut section = "";
+        let mut last_line = 0;
         for (lineno, raw) in text.lines().enumerate() {
+            let at = lineno + 1;
+            last_line = at;
             let line = raw.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
                 continue;
             }
             let num = |s: &str| -> Result<f64, String> {
-                s.parse::<f64>()
-                    .map_err(|_| format!("line {}: '{s}' is not a number", lineno + 1))
+                match s.parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(v),
+                    Ok(v) => Err(format!("line {at}: {v} (valid: a finite number)")),
+                    Err(_) => Err(format!("line {at}: '{s}' is not a number")),
+                }
             };
             let f: Vec<&str> = line.split_whitespace().collect();
             match f.as_slice() {
@@ -81,36 +99,91 @@ impl Packing {
                 [a, b, "ylo", "yhi"] => (lo[1], len[1]) = (num(a)?, num(b)? - num(a)?),
                 [a, b, "zlo", "zhi"] => (lo[2], len[2]) = (num(a)?, num(b)? - num(a)?),
                 [a, b, c, "xy", "xz", "yz"] => tilt = [num(a)?, num(b)?, num(c)?],
+                [n, "atoms"] if !matches!(section, "atoms" | "velocities") => {
+                    let n = n
+                        .parse::<usize>()
+                        .map_err(|_| format!("line {at}: '{n} atoms' is not a count"))?;
+                    declared = Some((n, at));
+                }
                 ["Atoms", ..] => section = "atoms",
-                ["Velocities", ..] => section = "velocities",
+                ["Velocities", ..] => {
+                    section = "velocities";
+                    velocities_seen = true;
+                }
                 [word, ..] if word.chars().next().is_some_and(|c| c.is_alphabetic()) => {
                     section = "other"
                 }
                 _ if section == "atoms" => {
-                    if f.len() < 7 {
+                    if f.len() != 7 && f.len() != 10 {
                         return Err(format!(
-                            "line {}: an atom_style sphere line needs 'id type diameter density x y z', got {} fields",
-                            lineno + 1,
+                            "line {at}: an atom_style sphere line needs 'id type diameter \
+                             density x y z [ix iy iz]' (7 or 10 fields), got {} — \
+                             a file cut mid-line?",
                             f.len()
                         ));
                     }
-                    let id = num(f[0])? as u64;
+                    let id = data_id(f[0], at)?;
                     let d = num(f[2])?;
                     let rho = num(f[3])?;
+                    if !(d > 0.0 && rho > 0.0) {
+                        return Err(format!(
+                            "line {at}: atom {id}: diameter {d} and density {rho} (valid: > 0)"
+                        ));
+                    }
+                    if let Some(first) = atom_line.insert(id, at) {
+                        return Err(format!(
+                            "line {at}: atom id {id} appears twice (first on line {first})"
+                        ));
+                    }
                     let x = Vector3::new(num(f[4])?, num(f[5])?, num(f[6])?);
                     atoms.push((id, d, rho, x));
                 }
-                _ if section == "velocities" && f.len() >= 7 => {
-                    let id = num(f[0])? as u64;
+                _ if section == "velocities" => {
+                    if f.len() != 7 {
+                        return Err(format!(
+                            "line {at}: a Velocities line needs 'id vx vy vz wx wy wz' \
+                             (7 fields), got {} — a file cut mid-line?",
+                            f.len()
+                        ));
+                    }
+                    let id = data_id(f[0], at)?;
+                    if !atom_line.contains_key(&id) {
+                        return Err(format!(
+                            "line {at}: velocities of atom {id}, which the Atoms section lacks"
+                        ));
+                    }
                     let v = Vector3::new(num(f[1])?, num(f[2])?, num(f[3])?);
                     let w = Vector3::new(num(f[4])?, num(f[5])?, num(f[6])?);
-                    vel.insert(id, (v, w));
+                    if vel.insert(id, (v, w)).is_some() {
+                        return Err(format!("line {at}: velocities of atom {id} appear twice"));
+                    }
                 }
                 _ => {}
             }
         }
         if atoms.is_empty() {
             return Err("no Atoms section with atom_style sphere lines".into());
+        }
+        if let Some((n, at)) = declared {
+            if atoms.len() != n {
+                return Err(format!(
+                    "line {at} declares {n} atoms, the Atoms section has {} — \
+                     a truncated file? (it ends at line {last_line})",
+                    atoms.len()
+                ));
+            }
+        }
+        if velocities_seen && vel.len() != atoms.len() {
+            let missing = atoms
+                .iter()
+                .find(|a| !vel.contains_key(&a.0))
+                .map_or(0, |a| a.0);
+            return Err(format!(
+                "the Velocities section has {} rows for {} atoms (atom {missing} and \
+                 others missing) — a truncated file? (it ends at line {last_line})",
+                vel.len(),
+                atoms.len()
+            ));
         }
         let h = Matrix3::new(
             len[0], tilt[0], tilt[1], 0.0, len[1], tilt[2], 0.0, 0.0, len[2],
