@@ -21,7 +21,7 @@ pub enum EngineError {
         overridable: bool,
     },
     #[error(
-        "the cell has become too small: its narrowest perpendicular width {width:.6e} must exceed {required:.6e} (twice the largest interaction range plus skin), so that a pair touches through one periodic image only; use more particles"
+        "the cell has become too small: its narrowest perpendicular width {width:.6e} must exceed {required:.6e} (twice the largest interaction range plus skin), so that a pair touches through one periodic image only; either the loading squeezed or stretched the cell that far (a strain or pressure too large for the sample), or the sample has too few particles"
     )]
     CellTooSmall { width: f64, required: f64 },
     #[error("the simulation became unstable at step {step}: {what}")]

@@ -18,10 +18,43 @@ impl<L: ContactLaw> System<L> {
             .par_iter()
             .zip(self.s_at_build.par_iter())
             .with_min_len(4096)
-            .map(|(x, s0)| (x - h * s0).norm_squared())
+            // f64::max drops a NaN: map it to ∞ so that a non-finite position forces
+            // the rebuild, whose check stops the run at this step.
+            .map(|(x, s0)| {
+                let d2 = (x - h * s0).norm_squared();
+                if d2.is_nan() {
+                    f64::INFINITY
+                } else {
+                    d2
+                }
+            })
             .reduce(|| 0.0, f64::max);
         let stretch = (h * self.h_at_build_inv - Matrix3::identity()).norm();
         2.0 * max_d2.sqrt() + stretch * self.list_cutoff >= self.skin
+    }
+
+    /// The error of a state with `bad` non-finite positions: the first such particle
+    /// (id, position, velocity, force), the step, and the likely causes.
+    fn non_finite(&self, bad: usize) -> EngineError {
+        let p = &self.particles;
+        let finite = |v: &Vector3<f64>| v.iter().all(|c| c.is_finite());
+        let i = (0..p.len()).find(|&i| !finite(&p.x[i])).unwrap_or(0);
+        let ratio = self.contact_time / self.dt;
+        EngineError::Unstable {
+            step: self.counters.steps,
+            what: format!(
+                "particle id {} has a non-finite position (x = {:?}, v = {:?}, force = {:?}; \
+                 {bad} particle(s) in all); likely cause: the time step too large for the \
+                 stiffness (dt = {:e} = t_c/{ratio:.3}), or an overlap too large \
+                 (particles pressed far into each other, e.g. by a pressure or strain rate \
+                 too high for the stiffness)",
+                p.id[i],
+                p.x[i].as_slice(),
+                p.v[i].as_slice(),
+                p.force[i].as_slice(),
+                self.dt
+            ),
+        }
     }
 
     /// Reduce the cell basis, wrap the positions, rebuild the pair list and carry the
@@ -38,7 +71,6 @@ impl<L: ContactLaw> System<L> {
             });
         }
         let cell = &self.cell;
-        let steps = self.counters.steps;
         let bad = self
             .particles
             .x
@@ -52,10 +84,7 @@ impl<L: ContactLaw> System<L> {
             })
             .sum::<usize>();
         if bad > 0 {
-            return Err(EngineError::Unstable {
-                step: steps,
-                what: format!("{bad} particle position(s) became non-finite"),
-            });
+            return Err(self.non_finite(bad));
         }
         let mut pairs = build_pairs(
             &self.cell,
