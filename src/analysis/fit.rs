@@ -97,6 +97,104 @@ impl Model {
     }
 }
 
+/// Why a fit was refused.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FitError {
+    /// The data cannot be fitted: too few points, non-finite values, outside the
+    /// model's domain.
+    Data(String),
+    /// The data do not determine a parameter (e.g. a constant y leaves the saturation
+    /// length x0 free), or the optimum lies outside the model's domain.
+    Undetermined(String),
+    /// The iteration ended without a finite optimum.
+    NotConverged(String),
+}
+
+impl std::fmt::Display for FitError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FitError::Data(m) | FitError::Undetermined(m) | FitError::NotConverged(m) => {
+                f.write_str(m)
+            }
+        }
+    }
+}
+
+impl std::error::Error for FitError {}
+
+/// A model's domain of x: its description and its test.
+type Domain = (&'static str, fn(f64) -> bool);
+
+impl Model {
+    /// The model's name as `--model` takes it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Model::JammingPressure => "jamming_pressure",
+            Model::Coordination => "coordination",
+            Model::Saturation => "saturation",
+            Model::PowerLaw => "power_law",
+            Model::Linear => "linear",
+        }
+    }
+
+    /// Where x must lie: a volume fraction in (0, 1] for the jamming laws (they take
+    /// ln φ and φ/φ_c), x > 0 for the power law (x^n of a negative x is not real).
+    fn x_domain(&self) -> Option<Domain> {
+        match self {
+            Model::JammingPressure | Model::Coordination => {
+                Some(("0 < x <= 1 (a volume fraction)", |x| x > 0.0 && x <= 1.0))
+            }
+            Model::PowerLaw => Some(("x > 0", |x| x > 0.0)),
+            Model::Saturation | Model::Linear => None,
+        }
+    }
+
+    /// A fitted φ_c must be a volume fraction too.
+    fn params_in_domain(&self, p: &[f64]) -> Result<(), String> {
+        match self {
+            Model::JammingPressure | Model::Coordination if !(p[1] > 0.0 && p[1] <= 1.0) => {
+                Err(format!(
+                    "the fitted phi_c = {} is not a volume fraction (valid: 0 < phi_c <= 1)",
+                    p[1]
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// The parameters the data leave free: those whose Jacobian column vanishes, and
+/// those in the near-null direction of the scaled normal matrix (condition above
+/// 1e12, far beyond the correlations of a well-posed fit). Their standard errors
+/// would be meaningless (the covariance solve returns 0 or garbage there).
+fn undetermined(j: &Mat<f64>, names: &[&'static str]) -> Vec<&'static str> {
+    let (n, m) = (j.nrows(), j.ncols());
+    let norms: Vec<f64> = (0..m)
+        .map(|k| (0..n).map(|i| j[(i, k)] * j[(i, k)]).sum::<f64>().sqrt())
+        .collect();
+    let largest = norms.iter().cloned().fold(0.0, f64::max);
+    let zero: Vec<&'static str> = (0..m)
+        .filter(|&k| norms[k].is_nan() || norms[k] <= 1e-12 * largest)
+        .map(|k| names[k])
+        .collect();
+    if !zero.is_empty() {
+        return zero;
+    }
+    let scaled = nalgebra::DMatrix::from_fn(m, m, |a, b| {
+        (0..n).map(|i| j[(i, a)] * j[(i, b)]).sum::<f64>() / (norms[a] * norms[b])
+    });
+    let eig = nalgebra::SymmetricEigen::new(scaled);
+    let k = eig.eigenvalues.imin();
+    if eig.eigenvalues[k] > 1e-12 {
+        return Vec::new();
+    }
+    let v = eig.eigenvectors.column(k);
+    (0..m)
+        .filter(|&a| v[a].abs() > 0.1)
+        .map(|a| names[a])
+        .collect()
+}
+
 fn bounds(v: &[f64]) -> (f64, f64) {
     v.iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
@@ -150,28 +248,47 @@ fn jacobian(model: Model, xs: &[f64], p: &[f64]) -> Mat<f64> {
 
 /// Levenberg–Marquardt from `start`: each step solves `[J; √λ D] δ = [r; 0]` in the
 /// least-squares sense with faer's QR (D = the column norms of J, Marquardt's scaling).
-pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Result<Fit, String> {
+pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Result<Fit, FitError> {
     let m = model.names().len();
     let n = xs.len();
+    let name = model.name();
     if n != ys.len() {
-        return Err(format!("{n} x values but {} y values", ys.len()));
+        return Err(FitError::Data(format!(
+            "{n} x values but {} y values",
+            ys.len()
+        )));
     }
     if n <= m {
-        return Err(format!(
-            "{n} points cannot fit the {m} parameters of {model:?}: need at least {}",
+        return Err(FitError::Data(format!(
+            "{n} points cannot fit the {m} parameters of {name}: need at least {}",
             m + 1
-        ));
+        )));
     }
-    if let Some(bad) = xs.iter().chain(ys).find(|v| !v.is_finite()) {
-        return Err(format!("the data hold a non-finite value ({bad})"));
+    for (what, v) in [("x", xs), ("y", ys)] {
+        if let Some(k) = v.iter().position(|v| !v.is_finite()) {
+            return Err(FitError::Data(format!(
+                "{what} of point {} is {} (valid: finite)",
+                k + 1,
+                v[k]
+            )));
+        }
+    }
+    if let Some((valid, inside)) = model.x_domain() {
+        if let Some(k) = xs.iter().position(|&x| !inside(x)) {
+            return Err(FitError::Data(format!(
+                "{name}: x of point {} is {}, outside the model's domain (valid: {valid})",
+                k + 1,
+                xs[k]
+            )));
+        }
     }
     let mut p = start.unwrap_or_else(|| model.guess(xs, ys));
     let mut r = residuals(model, xs, ys, &p);
     let mut c = cost(&r);
     if !c.is_finite() {
-        return Err(format!(
-            "{model:?}: the starting point {p:?} gives a non-finite residual"
-        ));
+        return Err(FitError::NotConverged(format!(
+            "{name}: the starting point {p:?} gives a non-finite residual"
+        )));
     }
     let mut lambda: f64 = 1e-3;
     let mut iterations = 0;
@@ -219,6 +336,20 @@ pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Res
     }
     // Covariance σ² (JᵀJ)⁻¹ at the optimum.
     let j = jacobian(model, xs, &p);
+    let free = undetermined(&j, model.names());
+    if !free.is_empty() {
+        return Err(FitError::Undetermined(format!(
+            "{name}: the data do not determine {} (the fit does not change when {} \
+             change{}: e.g. a constant y, or x values that do not span the model); \
+             no value or uncertainty can be given",
+            free.join(", "),
+            if free.len() == 1 { "it" } else { "they" },
+            if free.len() == 1 { "s" } else { "" }
+        )));
+    }
+    model
+        .params_in_domain(&p)
+        .map_err(|e| FitError::Undetermined(format!("{name}: {e}")))?;
     let mut jtj = Mat::<f64>::zeros(m, m);
     for a in 0..m {
         for b in 0..m {
@@ -232,9 +363,9 @@ pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Res
         .map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt())
         .collect();
     if p.iter().chain(&uncertainty).any(|v| !v.is_finite()) {
-        return Err(format!(
-            "{model:?}: the fit did not converge (parameters {p:?})"
-        ));
+        return Err(FitError::NotConverged(format!(
+            "{name}: the fit did not converge (parameters {p:?})"
+        )));
     }
     Ok(Fit {
         model,
@@ -342,6 +473,6 @@ mod tests {
     #[test]
     fn too_few_points_are_refused() {
         let e = fit(Model::Saturation, &[0.0, 1.0], &[0.0, 1.0], None).unwrap_err();
-        assert!(e.contains("need at least 4"), "{e}");
+        assert!(e.to_string().contains("need at least 4"), "{e}");
     }
 }
