@@ -40,8 +40,9 @@ fn out(text: &str) {
 }
 
 fn main() -> ExitCode {
+    use grainlaw::cli::failure::Failure;
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result: Result<(), Failure> = match cli.command {
         Command::Collide(args) => grainlaw::cli::collide::run(&args)
             .map_err(|e| e.to_string())
             .and_then(|r| {
@@ -52,8 +53,9 @@ fn main() -> ExitCode {
                     out(&grainlaw::cli::collide::table(&r));
                 }
                 Ok(())
-            }),
-        Command::Bench(args) => grainlaw::cli::bench::run(&args),
+            })
+            .map_err(Failure::bad_input),
+        Command::Bench(args) => grainlaw::cli::bench::run(&args).map_err(Failure::bad_input),
         Command::Cg(args) => grainlaw::cli::cg::run(&args),
         Command::Run(args) => grainlaw::cli::run::run(&args),
         Command::Table(args) => grainlaw::cli::table::run(&args),
@@ -63,7 +65,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(e.kind.code())
         }
     }
 }

@@ -245,8 +245,9 @@ fn run_writes_series_summary_vtk_and_plot() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Ctrl-C (SIGINT) ends the run at the next step: the process exits cleanly and the
-/// outputs reached so far are written, with `"interrupted": true` in the summary.
+/// Ctrl-C (SIGINT) ends the run at the next step: the outputs reached so far are
+/// written, with `"interrupted": true` in the summary, and the process exits with the
+/// interrupted code 3 (README, "Exit codes"), so a script can tell it from success.
 #[test]
 fn ctrl_c_stops_cleanly_and_keeps_the_outputs() {
     // A stage far too long to finish: only the interrupt ends it.
@@ -274,7 +275,12 @@ fn ctrl_c_stops_cleanly_and_keeps_the_outputs() {
         .unwrap();
     assert!(status.success());
     let o = child.wait_with_output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["interrupted"], serde_json::Value::Bool(true));

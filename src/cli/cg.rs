@@ -1,6 +1,7 @@
 //! `grainlaw cg`: coarse graining of other codes' dumps into `tensors.csv` and, on
 //! request, `fields.nc`.
 
+use super::failure::{Failure, Kind, OrFail};
 use crate::outputs::{atomically, Table};
 use grainlaw_cg::fields::{field_unit, FIELD_NAMES};
 use grainlaw_cg::invariants::{six, COMPONENTS};
@@ -75,39 +76,48 @@ fn parse_grid(text: &str) -> Result<[usize; 3], String> {
     Ok(g)
 }
 
-pub fn run(args: &CgArgs) -> Result<(), String> {
-    let format = DumpFormat::parse(&args.format)?;
+pub fn run(args: &CgArgs) -> Result<(), Failure> {
+    let format = DumpFormat::parse(&args.format).or_fail(Kind::BadInput)?;
     let roles = match &args.contact_columns {
-        Some(text) => ContactRole::parse_list(text)?,
+        Some(text) => ContactRole::parse_list(text).or_fail(Kind::BadInput)?,
         None => format.default_roles(),
     };
     let gradient = match &args.velocity_gradient {
-        Some(text) => Matrix3::from_row_slice(&parse_numbers("--velocity-gradient", text, 9)?),
+        Some(text) => Matrix3::from_row_slice(
+            &parse_numbers("--velocity-gradient", text, 9).or_fail(Kind::BadInput)?,
+        ),
         None => Matrix3::zeros(),
     };
     let field = match &args.field {
-        Some(text) => Some((Kernel::parse(text)?, parse_grid(&args.grid)?)),
+        Some(text) => Some((
+            Kernel::parse(text).or_fail(Kind::BadInput)?,
+            parse_grid(&args.grid).or_fail(Kind::BadInput)?,
+        )),
         None => None,
     };
-    let atoms = lammps::read_atoms(&args.atoms).map_err(|e| e.to_string())?;
-    let pairs = lammps::read_pairs(&args.contacts, &roles).map_err(|e| e.to_string())?;
+    let atoms = lammps::read_atoms(&args.atoms).or_fail(Kind::BadInput)?;
+    let pairs = lammps::read_pairs(&args.contacts, &roles).or_fail(Kind::BadInput)?;
     let snapshots =
-        lammps::snapshots(&atoms, &pairs, &args.contacts, &gradient).map_err(|e| e.to_string())?;
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("--out {}: {e}", args.out.display()))?;
+        lammps::snapshots(&atoms, &pairs, &args.contacts, &gradient).or_fail(Kind::BadInput)?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| Failure::io(format!("--out {}: {e}", args.out.display())))?;
     let tensors: Vec<Tensors> = snapshots.iter().map(Tensors::of).collect();
     let fields = match field {
         Some((kernel, grid)) => Some(
             snapshots
                 .iter()
                 .map(|s| Fields::of(s, kernel, grid))
-                .collect::<Result<Vec<_>, _>>()?,
+                .collect::<Result<Vec<_>, _>>()
+                .or_fail(Kind::BadInput)?,
         ),
         None => None,
     };
-    tensor_table(&snapshots, &tensors, fields.as_deref())?
-        .write_csv(&args.out.join("tensors.csv"))?;
+    finite_tensors(&snapshots, &tensors)?;
+    tensor_table(&snapshots, &tensors, fields.as_deref())
+        .and_then(|t| t.write_csv(&args.out.join("tensors.csv")))
+        .or_fail(Kind::Io)?;
     if let Some(f) = &fields {
-        write_fields(&args.out.join("fields.nc"), &snapshots, f)?;
+        write_fields(&args.out.join("fields.nc"), &snapshots, f).or_fail(Kind::Io)?;
     }
     eprintln!(
         "grainlaw cg: {} frames, {} particles, {} contacts in the last → {}",
@@ -116,6 +126,27 @@ pub fn run(args: &CgArgs) -> Result<(), String> {
         snapshots.last().map_or(0, |s| s.contacts.len()),
         args.out.display()
     );
+    Ok(())
+}
+
+/// The readers refuse non-finite input, so a non-finite tensor here is a numerical
+/// failure (an overflow of huge but finite values): refused, never written.
+fn finite_tensors(snapshots: &[Snapshot], tensors: &[Tensors]) -> Result<(), Failure> {
+    for (s, t) in snapshots.iter().zip(tensors) {
+        let scalars = [t.p, t.q, t.volume_fraction, t.coordination];
+        if t.stress
+            .iter()
+            .chain(&t.fabric)
+            .chain(&scalars)
+            .any(|v| !v.is_finite())
+        {
+            return Err(Failure::numerical(format!(
+                "timestep {}: the coarse-grained stress or fabric is not finite \
+                 (p = {}, q = {}): the dumps hold values too large to sum",
+                s.timestep, t.p, t.q
+            )));
+        }
+    }
     Ok(())
 }
 

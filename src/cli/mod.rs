@@ -4,6 +4,8 @@
 pub mod bench;
 pub mod cg;
 pub mod collide;
+pub mod failure;
 pub mod fit;
+pub mod outdir;
 pub mod run;
 pub mod table;

@@ -2,7 +2,9 @@
 //! progress bar, writing the series (CSV, Parquet, NetCDF), a summary, VTK files and a
 //! plot. Ctrl-C ends the current stage at the next step and writes what was reached.
 
-use crate::driver::experiment::{Experiment, Row, StageReport};
+use super::failure::{Failure, Kind, OrFail};
+use super::outdir::OutDir;
+use crate::driver::experiment::{Experiment, ProgressFn, Row, StageReport};
 use crate::outputs::{atomically, plot, series};
 use crate::scene::Scene;
 use grainlaw_cg::invariants::{deviator, sym};
@@ -45,25 +47,27 @@ struct Summary<'a> {
     warnings: &'a [String],
 }
 
-/// The stop flag, set by Ctrl-C (one handler per process).
+/// The stop flag, set by Ctrl-C and SIGTERM (what `timeout`, Slurm and `kill` send;
+/// one handler per process).
 pub fn stop_flag() -> Arc<AtomicBool> {
     static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));
         let f = flag.clone();
-        // Without a handler (e.g. another one is installed) Ctrl-C just kills.
+        // Without a handler (e.g. another one is installed) a signal just kills.
         let _ = ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::Relaxed));
         flag
     })
     .clone()
 }
 
-pub fn run(args: &RunArgs) -> Result<(), String> {
+pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let text = std::fs::read_to_string(&args.scene)
-        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
-    let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", args.scene.display()))?;
+        .map_err(|e| Failure::bad_input(format!("{}: {e}", args.scene.display())))?;
+    let scene = Scene::from_toml(&text)
+        .map_err(|e| Failure::bad_input(format!("{}: {e}", args.scene.display())))?;
     let outcome = run_scene(&scene, &args.out, args.quiet, args.threads)
-        .map_err(|e| format!("{}: {e}", args.scene.display()))?;
+        .map_err(|e| e.context(args.scene.display()))?;
     eprintln!(
         "grainlaw run: {} particles, {} steps, {} rows → {}{}",
         outcome.particles,
@@ -76,8 +80,34 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             ""
         }
     );
+    if outcome.interrupted {
+        return Err(interrupted(&args.out));
+    }
     Ok(())
 }
+
+fn interrupted(out: &Path) -> Failure {
+    Failure::new(
+        Kind::Interrupted,
+        format!(
+            "interrupted (Ctrl-C or SIGTERM); the outputs reached so far are in {} \
+             (\"interrupted\": true in summary.json)",
+            out.display()
+        ),
+    )
+}
+
+/// The files and folders a run writes into `--out`: an earlier run's are removed when
+/// a run starts, so the folder never mixes two runs.
+pub const OUTPUTS: [&str; 7] = [
+    "series.csv",
+    "series.parquet",
+    "series.nc",
+    "summary.json",
+    "prepared.data",
+    "plot.png",
+    "vtk",
+];
 
 /// What a run leaves besides its files.
 pub struct Outcome {
@@ -98,12 +128,12 @@ pub fn run_scene(
     out: &Path,
     quiet: bool,
     threads: Option<usize>,
-) -> Result<Outcome, String> {
-    scene.validate()?;
+) -> Result<Outcome, Failure> {
+    scene.validate().or_fail(Kind::BadInput)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(scene.threads))
         .build()
-        .map_err(|e| e.to_string())?;
+        .or_fail(Kind::Io)?;
     let threads = pool.current_num_threads();
     let runner = Runner {
         scene,
@@ -122,12 +152,20 @@ struct Runner<'a> {
 }
 
 impl Runner<'_> {
-    fn run(self) -> Result<Outcome, String> {
+    fn run(self) -> Result<Outcome, Failure> {
         let started = Instant::now();
         let stop = stop_flag();
-        let mut exp = Experiment::new(self.scene, stop.clone())?;
-        std::fs::create_dir_all(self.out)
-            .map_err(|e| format!("--out {}: {e}", self.out.display()))?;
+        let mut exp = Experiment::new(self.scene, stop.clone()).or_fail(Kind::BadInput)?;
+        // Claimed before the first step: a read-only or busy folder fails now, not
+        // after the simulation.
+        let (_claim, removed) = OutDir::claim(self.out, &OUTPUTS)?;
+        if !removed.is_empty() {
+            eprintln!(
+                "note: removed {} file(s) of an earlier run in {}",
+                removed.len(),
+                self.out.display()
+            );
+        }
         let bar = if self.quiet {
             ProgressBar::hidden()
         } else {
@@ -137,7 +175,7 @@ impl Runner<'_> {
             ProgressStyle::with_template(
                 "{prefix:>24} [{bar:30}] {percent:>3}%  strain {msg}  ETA {eta}",
             )
-            .map_err(|e| e.to_string())?
+            .or_fail(Kind::Io)?
             .progress_chars("=> "),
         );
         let mut progress = |label: &str, fraction: Option<f64>, strain: f64| {
@@ -150,26 +188,11 @@ impl Runner<'_> {
         let out = &self.scene.output;
         if let Some(per) = out.rows_per_stage.checked_div(out.vtk_per_stage) {
             let dir = self.out.join("vtk");
-            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| Failure::io(format!("{}: {e}", dir.display())))?;
             exp.vtk = Some((dir, per.max(1)));
         }
-        exp.prepare(&mut progress)?;
-        let saved = self.out.join("prepared.data");
-        let data = exp.packing().to_lammps_data();
-        atomically(&saved, |tmp| {
-            std::fs::write(tmp, &data).map_err(|e| e.to_string())
-        })?;
-        let result = (|| {
-            for k in 0..self.scene.stages.len() {
-                bar.reset_eta();
-                exp.run_stage(k, &mut progress)?;
-                self.write_outputs(&exp, started, false)?;
-                if stop.load(std::sync::atomic::Ordering::Relaxed) {
-                    break;
-                }
-            }
-            Ok::<(), String>(())
-        })();
+        let result = self.simulate(&mut exp, &mut progress, started);
         bar.finish_and_clear();
         let interrupted = stop.load(std::sync::atomic::Ordering::Relaxed);
         // Whatever happened, keep what was reached.
@@ -190,7 +213,80 @@ impl Runner<'_> {
         })
     }
 
+    /// The preparation, then the stages while nothing stops them. A failed step
+    /// leaves a report of its stage (`"failed: …"`) for the summary.
+    fn simulate(
+        &self,
+        exp: &mut Experiment,
+        progress: &mut ProgressFn,
+        started: Instant,
+    ) -> Result<(), Failure> {
+        let prep = &self.scene.preparation;
+        let target = match (prep.pressure, prep.volume_fraction) {
+            (Some(p), _) => format!("pressure = {p:e}"),
+            (_, Some(phi)) => format!("volume_fraction = {phi}"),
+            _ => String::new(),
+        };
+        let steps0 = exp.sys.counters().steps;
+        if let Err(e) = exp.prepare(progress) {
+            let steps = exp.sys.counters().steps - steps0;
+            exp.stages
+                .push(StageReport::failed("preparation", steps, &e));
+            return Err(Failure::numerical(format!("preparation ({target}): {e}")));
+        }
+        let saved = self.out.join("prepared.data");
+        let data = exp.packing().to_lammps_data();
+        atomically(&saved, |tmp| {
+            std::fs::write(tmp, &data).map_err(|e| e.to_string())
+        })
+        .or_fail(Kind::Io)?;
+        let report = &exp.stages[exp.stages.len() - 1];
+        if exp.stopped() {
+            return Ok(());
+        }
+        if !report.is_equilibrium() && !prep.allow_unconverged {
+            return Err(Failure::new(
+                Kind::Unprepared,
+                format!(
+                    "the preparation ({target}) did not reach static equilibrium: {}; \
+                     the stages were not run (raise preparation.max_time, or set \
+                     preparation.allow_unconverged = true to run them anyway)",
+                    report.end
+                ),
+            ));
+        }
+        for k in 0..self.scene.stages.len() {
+            let steps0 = exp.sys.counters().steps;
+            if let Err(e) = exp.run_stage(k, progress) {
+                let label = exp.stage_label(k);
+                let steps = exp.sys.counters().steps - steps0;
+                exp.stages.push(StageReport::failed(&label, steps, &e));
+                let s = &self.scene.stages[k];
+                let mut what = format!("{:?}, rate = {:e}", s.path, s.rate);
+                if let Some(e) = s.strain {
+                    what += &format!(", strain = {e}");
+                }
+                return Err(Failure::numerical(format!("{label} ({what}): {e}")));
+            }
+            self.write_outputs(exp, started, false)?;
+            if exp.stopped() {
+                break;
+            }
+        }
+        Ok(())
+    }
+
     fn write_outputs(
+        &self,
+        exp: &Experiment,
+        started: Instant,
+        interrupted: bool,
+    ) -> Result<(), Failure> {
+        self.write_files(exp, started, interrupted)
+            .or_fail(Kind::Io)
+    }
+
+    fn write_files(
         &self,
         exp: &Experiment,
         started: Instant,

@@ -1,7 +1,18 @@
 //! `grainlaw table SWEEP.toml --out DIR`.
 
+use super::failure::{Failure, Kind, OrFail};
+use super::outdir::OutDir;
 use crate::studies::table::{run_sweep, write, SweepScene};
 use std::path::PathBuf;
+
+/// What a sweep writes into `--out`: an earlier sweep's are removed when one starts.
+pub const OUTPUTS: [&str; 5] = [
+    "table.csv",
+    "paths",
+    "table.nc",
+    "params.json",
+    "report.png",
+];
 
 #[derive(clap::Args, Debug)]
 pub struct TableArgs {
@@ -19,14 +30,33 @@ pub struct TableArgs {
 }
 
 /// Runs the sweep and writes the outputs.
-pub fn run(args: &TableArgs) -> Result<(), String> {
+pub fn run(args: &TableArgs) -> Result<(), Failure> {
     let text = std::fs::read_to_string(&args.sweep)
-        .map_err(|e| format!("{}: {e}", args.sweep.display()))?;
-    let sweep =
-        SweepScene::from_toml(&text).map_err(|e| format!("{}: {e}", args.sweep.display()))?;
+        .map_err(|e| Failure::bad_input(format!("{}: {e}", args.sweep.display())))?;
+    let sweep = SweepScene::from_toml(&text)
+        .map_err(|e| Failure::bad_input(format!("{}: {e}", args.sweep.display())))?;
+    // Claimed before the sweep: a read-only or busy folder fails now, not after it.
+    let (_claim, removed) = OutDir::claim(&args.out, &OUTPUTS)?;
+    if !removed.is_empty() {
+        eprintln!(
+            "note: removed {} file(s) of an earlier sweep in {}",
+            removed.len(),
+            args.out.display()
+        );
+    }
     let started = std::time::Instant::now();
-    let results = run_sweep(&sweep, args.threads, args.quiet)?;
-    write(&sweep, &results, &args.out)?;
+    let results = run_sweep(&sweep, args.threads, args.quiet);
+    if crate::cli::run::stop_flag().load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(Failure::new(
+            Kind::Interrupted,
+            format!(
+                "interrupted (Ctrl-C or SIGTERM): nothing written to {}",
+                args.out.display()
+            ),
+        ));
+    }
+    let results = results.or_fail(Kind::Numerical)?;
+    write(&sweep, &results, &args.out).or_fail(Kind::Io)?;
     println!(
         "grainlaw table: {} states, {} paths each, {:.1} s → {}",
         results.len(),

@@ -42,6 +42,27 @@ pub struct StageReport {
     pub max_inertial_number: f64,
 }
 
+/// The end of a preparation that reached static equilibrium; any other end says what
+/// stopped it instead (step cap, interrupted, not jammed).
+pub const EQUILIBRIUM: &str = "equilibrium";
+
+impl StageReport {
+    /// The report of a stage that a failed step ended.
+    pub fn failed(name: &str, steps: u64, error: &str) -> Self {
+        StageReport {
+            name: name.to_string(),
+            steps,
+            end: format!("failed: {error}"),
+            max_inertial_number: f64::NAN,
+        }
+    }
+
+    /// Whether this (preparation) report ended in static equilibrium.
+    pub fn is_equilibrium(&self) -> bool {
+        self.end == EQUILIBRIUM
+    }
+}
+
 /// Progress: (stage label, fraction done or None, driving strain).
 pub type ProgressFn<'a> = dyn FnMut(&str, Option<f64>, f64) + 'a;
 
@@ -231,7 +252,8 @@ impl Experiment {
         Ok(())
     }
 
-    fn stopped(&self) -> bool {
+    /// Whether Ctrl-C or SIGTERM asked the run to stop.
+    pub fn stopped(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
 
@@ -255,6 +277,7 @@ impl Experiment {
         // back to compressing if relaxing moved p out of tolerance.
         let mut holding = false;
         let mut steps = 0u64;
+        let mut end = EQUILIBRIUM.to_string();
         let phi0 = self.sys.volume_fraction();
         loop {
             let slots = match (prep.pressure, holding) {
@@ -311,10 +334,13 @@ impl Experiment {
                 holding = false;
             }
             if steps >= max_steps || self.stopped() {
+                let state = format!("p = {p:.4e}, kinetic/elastic = {ratio:.2e}, φ = {phi:.4}");
+                let why = self.unconverged_reason(steps, max_steps, p, phi);
                 self.warnings.push(format!(
-                    "preparation stopped after {steps} steps without static equilibrium \
-                     (p = {p:.4e}, kinetic/elastic = {ratio:.2e}, φ = {phi:.4})"
+                    "preparation stopped after {steps} steps without static equilibrium: \
+                     {why} ({state})"
                 ));
+                end = format!("{why} ({state})");
                 break;
             }
         }
@@ -327,10 +353,33 @@ impl Experiment {
         self.stages.push(StageReport {
             name: "preparation".into(),
             steps,
-            end: "equilibrium".into(),
+            end,
             max_inertial_number: 0.0,
         });
         self.record(0)
+    }
+
+    /// Why a preparation ended short of static equilibrium: interrupted, not jammed
+    /// (p or φ still short of its target at the step cap), or the step cap with the
+    /// packing on target but not at rest.
+    fn unconverged_reason(&self, steps: u64, max_steps: u64, p: f64, phi: f64) -> String {
+        let prep = &self.scene.preparation;
+        if self.stopped() && steps < max_steps {
+            return "interrupted".into();
+        }
+        let cap = format!(
+            "step cap ({max_steps} steps = preparation.max_time {:e} t_c)",
+            prep.max_time
+        );
+        match (prep.pressure, prep.volume_fraction) {
+            (Some(target), _) if p < (1.0 - prep.pressure_tolerance) * target => {
+                format!("not jammed (p below target {target:e}) at the {cap}")
+            }
+            (_, Some(target)) if phi < target => {
+                format!("not jammed (φ below target {target}) at the {cap}")
+            }
+            _ => format!("{cap}, not at rest"),
+        }
     }
 
     /// Whether the law has sliding friction to set.
@@ -398,13 +447,19 @@ impl Experiment {
         }
     }
 
-    pub fn run_stage(&mut self, index: usize, progress: &mut ProgressFn) -> Result<(), String> {
-        let stage: Stage = self.scene.stages[index].clone();
-        let label = if stage.name.is_empty() {
+    /// The name a stage's report and messages carry.
+    pub fn stage_label(&self, index: usize) -> String {
+        let stage = &self.scene.stages[index];
+        if stage.name.is_empty() {
             format!("stage {} ({:?})", index + 1, stage.path)
         } else {
             stage.name.clone()
-        };
+        }
+    }
+
+    pub fn run_stage(&mut self, index: usize, progress: &mut ProgressFn) -> Result<(), String> {
+        let stage: Stage = self.scene.stages[index].clone();
+        let label = self.stage_label(index);
         if let Some(mu) = stage.friction {
             self.set_coefficient("tangential", "friction", mu)?;
         }

@@ -130,6 +130,10 @@ pub struct Preparation {
     pub background_damping: f64,
     /// Give up relaxing after this many contact durations.
     pub max_time: f64,
+    /// Run the stages even when the preparation ends short of static equilibrium (at
+    /// the step cap, not jammed); by default such a run stops after the preparation
+    /// with its own exit code, since a test on a gas measures nothing.
+    pub allow_unconverged: bool,
     /// Start from a saved state (`DIR/prepared.data` of an earlier run) instead.
     pub load: Option<PathBuf>,
 }
@@ -146,6 +150,7 @@ impl Default for Preparation {
             pressure_tolerance: 1e-2,
             background_damping: 0.02,
             max_time: 2e4,
+            allow_unconverged: false,
             load: None,
         }
     }
@@ -211,6 +216,89 @@ fn coefficient(law: &dyn Law, field: &str, slot: &str, name: &str) -> Result<(),
     ))
 }
 
+/// The refusal of a scene without stages, with the smallest stage that runs.
+fn no_stage() -> String {
+    "stage: the scene has no [[stage]]; give at least one, e.g.\n\n\
+     [[stage]]\npath = \"triaxial\"\nrate = 1e-5\nstrain = 0.1\n"
+        .to_string()
+}
+
+/// Each `control.C` of a stage is one of `{ rate = … }` and `{ stress = … }`: serde
+/// alone would say "wanted exactly 1 element" of a pair.
+fn check_controls(k: usize, stage: &toml::Value) -> Result<(), String> {
+    let Some(toml::Value::Table(control)) = stage.get("control") else {
+        return Ok(());
+    };
+    for (c, v) in control {
+        let keys: Vec<&str> = match v {
+            toml::Value::Table(t) => t.keys().map(String::as_str).collect(),
+            _ => Vec::new(),
+        };
+        if keys.len() != 1 || !matches!(keys[0], "rate" | "stress") {
+            return Err(invalid(
+                &format!("stage[{k}].control.{c}"),
+                v,
+                "give either rate or stress, e.g. { rate = -1e-5 } or { stress = -100.0 }",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A custom stage: at least one component, finite values, and a strain end only with
+/// a rate-controlled component to drive it (all six stress-controlled, nothing moves
+/// the driving strain and the stage would never end), unless time or until ends it.
+fn check_custom(s: &Stage, f: &dyn Fn(&str) -> String) -> Result<(), String> {
+    if s.control == Control::default() {
+        return Err(invalid(
+            &f("control"),
+            "empty",
+            "at least one component for a custom path",
+        ));
+    }
+    let c = &s.control;
+    let named = [
+        ("xx", c.xx),
+        ("yy", c.yy),
+        ("zz", c.zz),
+        ("yz", c.yz),
+        ("xz", c.xz),
+        ("xy", c.xy),
+    ];
+    for (name, comp) in named {
+        match comp {
+            Some(Component::Rate(r)) => check(
+                r.is_finite() && r.abs() <= 0.1,
+                &f(&format!("control.{name}.rate")),
+                r,
+                "|rate| <= 0.1 (a fraction of 1/t_c), finite",
+            )?,
+            Some(Component::Stress(x)) => check(
+                x.is_finite(),
+                &f(&format!("control.{name}.stress")),
+                x,
+                "finite",
+            )?,
+            None => {}
+        }
+    }
+    let driven = named
+        .iter()
+        .any(|(_, comp)| matches!(comp, Some(Component::Rate(r)) if *r != 0.0));
+    // `strain` has a default, so only a stage with no other end would wait for it.
+    let other_end = s.time.is_some() || s.until.is_some();
+    if let (Some(e), false, false) = (s.strain, driven, other_end) {
+        return Err(invalid(
+            &f("strain"),
+            e,
+            "a strain end needs a component with a non-zero rate to drive it; every \
+             component of this custom stage is stress-controlled (or at rate 0), so \
+             end it by time or until instead",
+        ));
+    }
+    Ok(())
+}
+
 fn positive(field: &str, v: f64) -> Result<(), String> {
     check(v.is_finite() && v > 0.0, field, v, "> 0, finite")
 }
@@ -224,6 +312,11 @@ impl Scene {
     /// A scene from its parsed TOML table; an old-form `[contact]` is refused with the
     /// new form, and a `model` that names no law with the valid names.
     pub fn from_table(table: toml::Table) -> Result<Scene, String> {
+        // One rule for a missing and an empty stage list: both refused, since a
+        // default stage would run a long test nobody asked for.
+        if !table.contains_key("stage") {
+            return Err(no_stage());
+        }
         let scene = Scene::parse_table(table)?;
         scene.validate()?;
         Ok(scene)
@@ -233,6 +326,11 @@ impl Scene {
     pub fn parse_table(table: toml::Table) -> Result<Scene, String> {
         if let Some(contact) = table.get("contact") {
             legacy::check_contact(contact)?;
+        }
+        if let Some(toml::Value::Array(stages)) = table.get("stage") {
+            for (k, stage) in stages.iter().enumerate() {
+                check_controls(k, stage)?;
+            }
         }
         toml::Value::Table(table)
             .try_into()
@@ -337,12 +435,9 @@ impl Scene {
             "0 ..= 1 (a fraction of 1/t_c)",
         )?;
         positive("preparation.max_time", pr.max_time)?;
-        check(
-            !self.stages.is_empty(),
-            "stage",
-            "none",
-            "at least one [[stage]]",
-        )?;
+        if self.stages.is_empty() {
+            return Err(no_stage());
+        }
         for (k, s) in self.stages.iter().enumerate() {
             let f = |name: &str| format!("stage[{k}].{name}");
             positive(&f("rate"), s.rate)?;
@@ -380,19 +475,17 @@ impl Scene {
                 coefficient(&*law, &f("friction"), "tangential", "friction")?;
             }
             for (slot, values) in &s.contact {
-                for name in values.keys() {
-                    coefficient(&*law, &f(&format!("contact.{slot}.{name}")), slot, name)?;
+                for (name, value) in values {
+                    let field = f(&format!("contact.{slot}.{name}"));
+                    coefficient(&*law, &field, slot, name)?;
+                    check(value.is_finite(), &field, value, "finite")?;
                 }
             }
             if let Some(l) = s.lateral_stress {
                 positive(&f("lateral_stress"), l)?;
             }
-            if s.path == Path::Custom && s.control == Control::default() {
-                return Err(invalid(
-                    &f("control"),
-                    "empty",
-                    "at least one component for a custom path",
-                ));
+            if s.path == Path::Custom {
+                check_custom(s, &f)?;
             }
         }
         check(
