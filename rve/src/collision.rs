@@ -31,7 +31,7 @@ pub struct CollisionSpec {
 }
 
 /// What was measured.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CollisionMeasurement {
     pub contact_duration: f64,
     pub restitution: f64,
@@ -43,6 +43,10 @@ pub struct CollisionMeasurement {
     pub tangential_restitution: Option<f64>,
     pub dt: f64,
     pub steps_in_contact: u64,
+    /// (overlap, normal force on the first sphere) at every step in contact: the
+    /// force–overlap loop.
+    #[serde(skip)]
+    pub loop_samples: Vec<(f64, f64)>,
 }
 
 /// Run a collision of two identical spheres with contact law `law`.
@@ -169,6 +173,11 @@ pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasureme
         restitution,
         max_overlap: parabolic_max(&samples),
         zero_force_overlap: zero_force_overlap(&samples, &forces),
+        loop_samples: samples
+            .iter()
+            .map(|s| s.1)
+            .zip(forces.iter().copied())
+            .collect(),
         tangential_restitution,
         dt,
         steps_in_contact: samples.len() as u64,

@@ -75,12 +75,16 @@ pub struct CollideArgs {
     /// only `[contact.normal]`, `[contact.tangential]`, …); replaces the law flags.
     #[arg(long)]
     pub law: Option<PathBuf>,
+    /// Draw the force–overlap loop of the collision (loading, unloading, adhesive
+    /// branch) into this PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CollideReport {
     pub measured: CollisionMeasurement,
     pub analytic: ClosedForm,
@@ -173,7 +177,29 @@ pub fn run(args: &CollideArgs) -> Result<CollideReport, String> {
     let law = contact.build(&pair).map_err(|e| e.to_string())?;
     let measured = collide(&*law, &args.spec()).map_err(|e| e.to_string())?;
     let analytic = law.closed_form(pair.m_red, pair.r_eff, args.speed, args.tangential_speed);
+    if let Some(path) = &args.plot {
+        plot_loop(path, &contact, &measured)?;
+    }
     Ok(CollideReport { measured, analytic })
+}
+
+/// The force–overlap loop: the normal force against the overlap at every step in
+/// contact, from touching (left, at zero) through the largest overlap and back.
+fn plot_loop(
+    path: &std::path::Path,
+    contact: &ContactSpec,
+    m: &CollisionMeasurement,
+) -> Result<(), String> {
+    let title = format!("normal force–overlap loop: {}", contact.normal.model());
+    crate::outputs::plot::panels(
+        path,
+        &[crate::outputs::plot::Panel {
+            title: &title,
+            x_label: "overlap δ [m]",
+            y_label: "normal force f_n [N] (repulsive positive)",
+            curves: vec![("collision", m.loop_samples.clone())],
+        }],
+    )
 }
 
 /// The readable table.
@@ -198,6 +224,11 @@ pub fn table(report: &CollideReport) -> String {
     );
     s += &row("restitution", Some(m.restitution), a.restitution);
     s += &row("max_overlap [m]", Some(m.max_overlap), a.max_overlap);
+    s += &row(
+        "zero_force_overlap [m]",
+        Some(m.zero_force_overlap),
+        a.zero_force_overlap,
+    );
     if m.tangential_restitution.is_some() {
         s += &row(
             "tangential_restitution",
