@@ -232,7 +232,7 @@ where
 
     #[inline(always)]
     fn interact(&self, s: &ContactState, h: &mut Self::History, dt: f64) -> PairForce {
-        let fnorm = self.normal.force(s, &mut h.normal);
+        let fnorm = self.normal.force(s, &mut h.normal, dt);
         let ft = self.tangential.force(s, &fnorm, &mut h.tangential, dt);
         let tr = self.rolling.torque(s, &fnorm, &mut h.rolling, dt);
         let to = self.torsion.torque(s, &fnorm, &mut h.torsion, dt);

@@ -69,6 +69,7 @@ slot!(
     Linear(LinearSpec) = "linear",
     Hertz(HertzSpec) = "hertz",
     Hysteretic(super::normal::hysteretic::HystereticSpec) = "hysteretic",
+    Sinter(super::normal::sinter::SinterSpec) = "sinter",
 });
 
 slot!(

@@ -62,7 +62,7 @@ impl Part for Hertz {
 
 impl NormalLaw for Hertz {
     #[inline(always)]
-    fn force(&self, s: &ContactState, _: &mut ()) -> NormalForce {
+    fn force(&self, s: &ContactState, _: &mut (), _dt: f64) -> NormalForce {
         let d = s.overlap.max(0.0);
         let stiffness = 4.0 / 3.0 * self.e_star * (s.r_eff * d).sqrt();
         let f = stiffness * d + self.damping * (s.m_red * stiffness).sqrt() * s.overlap_rate;

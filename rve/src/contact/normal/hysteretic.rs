@@ -67,6 +67,25 @@ impl Hysteretic {
         }
     }
 
+    /// The hysteretic force f_hys (no dashpot), moving the history along the branches.
+    #[inline(always)]
+    pub fn elastic_force(&self, s: &ContactState, h: &mut PlasticHistory) -> f64 {
+        let d = s.overlap;
+        let limit = self.flow_limit(s.r_eff);
+        if d > h.max_overlap && h.max_overlap < limit {
+            h.max_overlap = d.min(limit);
+        }
+        let k2 = self.unloading_stiffness(h.max_overlap, limit);
+        let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
+        let f = k2 * (d - d0);
+        if f <= -self.kc * d {
+            h.max_overlap = (k2 + self.kc) / (k2 - self.k1) * d;
+            -self.kc * d
+        } else {
+            f
+        }
+    }
+
     /// The plastic overlap δ0 = (1 − k1/k2) δ_max of a contact with history `h`.
     pub fn plastic_overlap(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
         let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
@@ -99,23 +118,12 @@ impl Part for Hysteretic {
 
 impl NormalLaw for Hysteretic {
     #[inline(always)]
-    fn force(&self, s: &ContactState, h: &mut PlasticHistory) -> NormalForce {
-        let d = s.overlap;
-        let limit = self.flow_limit(s.r_eff);
-        if d > h.max_overlap && h.max_overlap < limit {
-            h.max_overlap = d.min(limit);
-        }
-        let k2 = self.unloading_stiffness(h.max_overlap, limit);
-        let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
-        let mut f = k2 * (d - d0);
-        if f <= -self.kc * d {
-            f = -self.kc * d;
-            h.max_overlap = (k2 + self.kc) / (k2 - self.k1) * d;
-        }
+    fn force(&self, s: &ContactState, h: &mut PlasticHistory, _dt: f64) -> NormalForce {
+        let f = self.elastic_force(s, h);
         let total = f + self.dashpot.of(s.m_red) * s.overlap_rate;
         NormalForce {
             force: total,
-            friction_load: (total + self.kc * d).max(0.0),
+            friction_load: (total + self.kc * s.overlap).max(0.0),
         }
     }
 

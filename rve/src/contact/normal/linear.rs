@@ -97,7 +97,7 @@ impl Part for LinearSpringDashpot {
 
 impl NormalLaw for LinearSpringDashpot {
     #[inline(always)]
-    fn force(&self, s: &ContactState, _: &mut ()) -> NormalForce {
+    fn force(&self, s: &ContactState, _: &mut (), _dt: f64) -> NormalForce {
         let f = self.k * s.overlap + self.damping(s.m_red) * s.overlap_rate;
         NormalForce {
             force: f,

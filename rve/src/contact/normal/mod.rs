@@ -3,6 +3,7 @@
 mod hertz;
 pub mod hysteretic;
 mod linear;
+pub mod sinter;
 
 pub use hertz::{Hertz, HertzSpec};
 pub use linear::{LinearSpec, LinearSpringDashpot};
@@ -20,7 +21,10 @@ pub struct NormalForce {
 }
 
 pub trait NormalLaw: Part {
-    fn force(&self, s: &ContactState, h: &mut Self::History) -> NormalForce;
+    /// The normal force; `dt` is the time the history advances by (zero for an
+    /// evaluation that must not change it, the fraction of a step spent in contact on
+    /// the step of touching).
+    fn force(&self, s: &ContactState, h: &mut Self::History, dt: f64) -> NormalForce;
 
     /// Binary collision duration at approach speed `speed`.
     fn contact_time(&self, m_red: f64, r_eff: f64, speed: f64) -> f64;
