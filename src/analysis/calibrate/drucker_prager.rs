@@ -4,11 +4,14 @@
 //!
 //! - elasticity: the probed K and G of the state (constant along a path);
 //! - yield: f = |q| − η(ξ) (p + a), a = c cot φ the attraction (c the cohesion);
-//! - hardening in the accumulated plastic shear strain ξ = Σ|Δε_q^p|:
-//!   η(ξ) = η_cs + (η_0 − η_cs + b ξ) exp(−ξ/ξ_r) (from the initial yield η_0, through a
-//!   peak when b > (η_0 − η_cs)/ξ_r, to the critical η_cs);
-//! - non-associated flow: Δε_v^p = −d(ξ) |Δε_q^p|, d(ξ) = (d_0 + d_1 ξ) exp(−ξ/ξ_r)
-//!   (positive d dilates; d → 0 at the critical state).
+//! - hardening–softening in the accumulated plastic shear strain ξ = Σ|Δε_q^p|, a
+//!   difference of two exponentials (a fast hardening over ξ_h, a slow softening over ξ_s):
+//!   η(ξ) = η_cs + (η_p − η_cs) e^(−ξ/ξ_s) − (η_p − η_0) e^(−ξ/ξ_h),
+//!   from the initial yield η_0 through a peak near η_p to the critical η_cs;
+//! - non-associated flow with the same two scales: Δε_v^p = −d(ξ) |Δε_q^p|,
+//!   d(ξ) = d_p e^(−ξ/ξ_s) − (d_p − d_0) e^(−ξ/ξ_h) (positive d dilates; d → 0 at the
+//!   critical state, the largest dilation near the peak stress ratio as Rowe's
+//!   stress–dilatancy has it).
 //!
 //! The return mapping is implicit (backward Euler in ξ): one scalar equation in Δλ.
 
@@ -23,52 +26,76 @@ use serde::Serialize;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hardening {
     pub eta0: f64,
+    pub eta_p: f64,
     pub eta_cs: f64,
-    pub b: f64,
-    pub xi_r: f64,
+    pub xi_h: f64,
+    pub xi_s: f64,
     pub d0: f64,
-    pub d1: f64,
+    pub d_p: f64,
     /// Attraction a = c cot φ (stress).
     pub a: f64,
 }
 
 impl Hardening {
-    pub const NAMES: [&'static str; 6] = ["eta0", "eta_cs", "b", "xi_r", "d0", "d1"];
+    pub const NAMES: [&'static str; 7] = ["eta0", "eta_p", "eta_cs", "xi_h", "xi_s", "d0", "d_p"];
+    const MEANINGS: [&'static str; 7] = [
+        "q/p at first yield (ξ = 0)",
+        "amplitude of the peak of η(ξ) (the peak itself: phi_peak_deg)",
+        "critical q/p (ξ → ∞)",
+        "plastic shear strain scale of the hardening",
+        "plastic shear strain scale of the softening and of the fading dilatancy",
+        "dilatancy −dε_v^p/dε_q^p at first yield (positive: dilation)",
+        "amplitude of the dilatancy near the peak",
+    ];
 
-    fn decay(&self, xi: f64) -> f64 {
-        (-xi / self.xi_r.abs().max(1e-9)).exp()
+    fn decays(&self, xi: f64) -> (f64, f64) {
+        (
+            (-xi / self.xi_h.abs().max(1e-12)).exp(),
+            (-xi / self.xi_s.abs().max(1e-12)).exp(),
+        )
     }
 
     pub fn eta(&self, xi: f64) -> f64 {
-        self.eta_cs + (self.eta0 - self.eta_cs + self.b * xi) * self.decay(xi)
+        let (h, s) = self.decays(xi);
+        self.eta_cs + (self.eta_p - self.eta_cs) * s - (self.eta_p - self.eta0) * h
     }
 
     pub fn dilatancy(&self, xi: f64) -> f64 {
-        (self.d0 + self.d1 * xi) * self.decay(xi)
+        let (h, s) = self.decays(xi);
+        self.d_p * s - (self.d_p - self.d0) * h
     }
 
     fn from_vec(v: &[f64], a: f64) -> Hardening {
         Hardening {
             eta0: v[0],
-            eta_cs: v[1],
-            b: v[2],
-            xi_r: v[3],
-            d0: v[4],
-            d1: v[5],
+            eta_p: v[1],
+            eta_cs: v[2],
+            xi_h: v[3],
+            xi_s: v[4],
+            d0: v[5],
+            d_p: v[6],
             a,
         }
     }
 
     fn to_vec(self) -> Vec<f64> {
-        vec![self.eta0, self.eta_cs, self.b, self.xi_r, self.d0, self.d1]
+        vec![
+            self.eta0,
+            self.eta_p,
+            self.eta_cs,
+            self.xi_h,
+            self.xi_s,
+            self.d0,
+            self.d_p,
+        ]
     }
 
-    /// The largest η and d over ξ ∈ [0, 20 ξ_r] (sampled finely: both are smooth with
-    /// one extremum).
+    /// The largest η and d over ξ ∈ [0, 10 max(ξ_h, ξ_s)] (sampled finely: both are
+    /// smooth with one extremum).
     pub fn peaks(&self) -> (f64, f64) {
-        let end = 20.0 * self.xi_r.abs();
-        (0..=4000)
-            .map(|i| end * i as f64 / 4000.0)
+        let end = 10.0 * self.xi_h.abs().max(self.xi_s.abs());
+        (0..=20000)
+            .map(|i| end * i as f64 / 20000.0)
             .fold((f64::NEG_INFINITY, f64::NEG_INFINITY), |(e, d), x| {
                 (e.max(self.eta(x)), d.max(self.dilatancy(x)))
             })
@@ -220,16 +247,14 @@ fn guess(paths: &[&ElementPath], a: f64) -> Hardening {
     }
     let m = paths.len() as f64;
     eta_cs /= m;
-    let xi_r = (q_peak_strain / m).clamp(2e-3, 5e-2);
-    let e = std::f64::consts::E;
-    let b = 3.0 * (eta_peak - eta_cs).max(0.0) / xi_r;
     Hardening {
-        eta0: 0.5 * eta_cs,
+        eta0: 0.3 * eta_cs,
+        eta_p: eta_peak,
         eta_cs,
-        b,
-        xi_r,
-        d0: if dmax > 0.0 { 0.0 } else { dmax },
-        d1: if dmax > 0.0 { e * dmax / xi_r } else { 0.0 },
+        xi_h: (q_peak_strain / m / 3.0).clamp(5e-4, 2e-2),
+        xi_s: 0.05,
+        d0: 0.0,
+        d_p: dmax,
         a,
     }
 }
@@ -271,12 +296,49 @@ pub fn calibrate(
         }
     };
     let a = envelope.params[0] / envelope.params[1];
-    let start_law = guess(fitted, a);
-    let ls = least_squares(
-        &format!("Drucker–Prager ({states})"),
-        &|v| residuals(Hardening::from_vec(v, a), fitted),
-        start_law.to_vec(),
-    )?;
+    // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
+    // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
+    // shear strain, ξ_s > 0) kept.
+    let guessed = guess(fitted, a);
+    let reach = fitted
+        .iter()
+        .map(|p| p.eps_q.last().copied().unwrap_or(0.0))
+        .fold(0.0, f64::max);
+    let mut best: Option<crate::analysis::least_squares::LeastSquares> = None;
+    let mut failures = Vec::new();
+    for scale in [1.0, 0.3, 3.0] {
+        let mut start = guessed;
+        start.xi_h *= scale;
+        match least_squares(
+            &format!("Drucker–Prager ({states})"),
+            &|v| residuals(Hardening::from_vec(v, a), fitted),
+            start.to_vec(),
+        ) {
+            Ok(ls) => {
+                let h = Hardening::from_vec(&ls.params, a);
+                let valid = h.eta_cs > 0.0 && h.xi_h > 0.0 && h.xi_h < reach && h.xi_s > 0.0;
+                if !valid {
+                    failures.push(format!(
+                        "from ξ_h = {:.3e}: η_cs = {:.4}, ξ_h = {:.4e}, ξ_s = {:.4e} \
+                         (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, ξ_s > 0)",
+                        start.xi_h, h.eta_cs, h.xi_h, h.xi_s
+                    ));
+                } else if best
+                    .as_ref()
+                    .is_none_or(|b| ls.rms_residual < b.rms_residual)
+                {
+                    best = Some(ls);
+                }
+            }
+            Err(e) => failures.push(e),
+        }
+    }
+    let ls = best.ok_or_else(|| {
+        format!(
+            "Drucker–Prager ({states}): no start led to a valid law: {}",
+            failures.join("; ")
+        )
+    })?;
     let law = Hardening::from_vec(&ls.params, a);
     let mut fitted_errors = Vec::new();
     for path in fitted {
@@ -297,57 +359,19 @@ pub fn calibrate(
         meaning,
     };
     let u = &ls.uncertainty;
-    let parameters = vec![
-        par(
-            "eta0",
-            law.eta0,
-            Some(u[0]),
-            "1",
-            "q/p at first yield (ξ = 0)",
-        ),
-        par(
-            "eta_cs",
-            law.eta_cs,
-            Some(u[1]),
-            "1",
-            "critical q/p (ξ → ∞)",
-        ),
-        par(
-            "b",
-            law.b,
-            Some(u[2]),
-            "1",
-            "hardening slope of η(ξ) at the start",
-        ),
-        par(
-            "xi_r",
-            law.xi_r,
-            Some(u[3]),
-            "1",
-            "plastic shear strain scale of hardening, softening and dilatancy",
-        ),
-        par(
-            "d0",
-            law.d0,
-            Some(u[4]),
-            "1",
-            "dilatancy −dε_v^p/dε_q^p at ξ = 0 (positive: dilation)",
-        ),
-        par(
-            "d1",
-            law.d1,
-            Some(u[5]),
-            "1",
-            "growth of the dilatancy with ξ",
-        ),
-        par(
-            "a",
-            a,
-            Some(envelope.uncertainty[0] / envelope.params[1]),
-            "stress",
-            "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
-        ),
-    ];
+    let mut parameters: Vec<Parameter> = Hardening::NAMES
+        .iter()
+        .zip(Hardening::MEANINGS)
+        .zip(law.to_vec().into_iter().zip(u))
+        .map(|((&symbol, meaning), (value, &unc))| par(symbol, value, Some(unc), "1", meaning))
+        .collect();
+    parameters.extend([par(
+        "a",
+        a,
+        Some(envelope.uncertainty[0] / envelope.params[1]),
+        "stress",
+        "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
+    )]);
     let derived = vec![
         par(
             "phi_peak_deg",

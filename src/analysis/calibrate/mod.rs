@@ -174,6 +174,10 @@ pub struct PathError {
     /// The same for ε_v (triaxial) or for p (strain-controlled paths).
     pub volumetric_to_peak: f64,
     pub volumetric_end: f64,
+    /// rms over the whole path of the same relative errors: the part of the largest
+    /// error that is the DEM's own fluctuation shows as a max well above the rms.
+    pub stress_ratio_rms: f64,
+    pub volumetric_rms: f64,
 }
 
 pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
@@ -194,8 +198,14 @@ pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
             .map(|i| (a[i] - b[i]).abs() / scale)
             .fold(0.0, f64::max)
     };
+    let rms = |a: &[f64], b: &[f64]| {
+        let scale = a.iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-300);
+        ((0..n).map(|i| ((a[i] - b[i]) / scale).powi(2)).sum::<f64>() / n as f64).sqrt()
+    };
     PathError {
         path: path.label.clone(),
+        stress_ratio_rms: rms(&dem_eta, &fem_eta),
+        volumetric_rms: rms(&dem_v, &fem_v),
         stress_ratio_to_peak: worst(&dem_eta, &fem_eta, peak),
         stress_ratio_end: worst(&dem_eta, &fem_eta, n - 1),
         volumetric_to_peak: worst(&dem_v, &fem_v, peak),

@@ -56,20 +56,23 @@ fn synthetic<M: Material>(
 }
 
 /// Drucker–Prager: triaxial compressions at p = 100, 200, 400 of a law with a peak
-/// (η 0.4 → peak 1.2 → 1.0) and dilatancy, no attraction, K = 3e4, G = 2e4. The
+/// (η 0.4 → about 1.15 → 1.0) and dilatancy, no attraction, K = 3e4, G = 2e4, 400 rows
+/// to ε_a = 0.1 (a row every 2.5e-4, so that the hardening over ξ_h = 3e-3 is resolved:
+/// with the DEM's 1e-3 it has two rows and LM stops in another minimum). The
 /// calibration runs the same integrator, so noise-free data leave only the optimiser's
 /// tolerance and the attraction a read off the critical envelope (the last fifth of the
-/// paths sits within 1e-6 of η_cs at ξ_r = 4e-3): every parameter within 1e-4 relative
-/// (absolute for a), the fit residual below 1e-6.
+/// paths sits within 1e-5 of η_cs at ξ_s = 8e-3): every parameter within 1e-3 relative
+/// (absolute 1e-2 stress units for a), the fit residual below 1e-4.
 #[test]
 fn drucker_prager_recovers_its_own_parameters() {
     let truth = drucker_prager::Hardening {
         eta0: 0.4,
+        eta_p: 1.3,
         eta_cs: 1.0,
-        b: 150.0,
-        xi_r: 4e-3,
-        d0: 0.05,
-        d1: 80.0,
+        xi_h: 3e-3,
+        xi_s: 8e-3,
+        d0: -0.1,
+        d_p: 0.6,
         a: 0.0,
     };
     let paths: Vec<ElementPath> = [100.0, 200.0, 400.0]
@@ -83,7 +86,7 @@ fn drucker_prager_recovers_its_own_parameters() {
                 q: 0.0,
                 xi: 0.0,
             };
-            synthetic(m, Test::Triaxial, 0.1, 0.0, 100, 0.6)
+            synthetic(m, Test::Triaxial, 0.1, 0.0, 400, 0.6)
         })
         .collect();
     let refs: Vec<&ElementPath> = paths.iter().collect();
@@ -91,16 +94,17 @@ fn drucker_prager_recovers_its_own_parameters() {
     let got = c.law;
     for (name, g, w) in [
         ("eta0", got.eta0, truth.eta0),
+        ("eta_p", got.eta_p, truth.eta_p),
         ("eta_cs", got.eta_cs, truth.eta_cs),
-        ("b", got.b, truth.b),
-        ("xi_r", got.xi_r, truth.xi_r),
+        ("xi_h", got.xi_h, truth.xi_h),
+        ("xi_s", got.xi_s, truth.xi_s),
         ("d0", got.d0, truth.d0),
-        ("d1", got.d1, truth.d1),
+        ("d_p", got.d_p, truth.d_p),
     ] {
-        assert!(((g - w) / w).abs() < 1e-4, "{name}: {g} vs {w}");
+        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
     }
-    assert!(got.a.abs() < 1e-4, "a = {}", got.a);
-    assert!(c.quality.rms_residual < 1e-6, "{}", c.quality.rms_residual);
+    assert!(got.a.abs() < 1e-2, "a = {}", got.a);
+    assert!(c.quality.rms_residual < 1e-4, "{}", c.quality.rms_residual);
 }
 
 /// Modified Cam-Clay: λ = 0.1, κ = 0.02, M = 1.2, N = 2.0, ν = 0.25. An isotropic

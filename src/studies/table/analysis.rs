@@ -137,6 +137,8 @@ pub struct Analysis {
     pub critical_state_line: Option<Fit>,
     /// Every path of every state, state by state.
     pub paths: Vec<PathSummary>,
+    /// Elasto-plastic laws calibrated on the element tests.
+    pub calibration: super::calibration::Calibration,
     pub warnings: Vec<String>,
     #[serde(skip)]
     paths_per_state: usize,
@@ -234,6 +236,7 @@ pub fn analyse(sweep: &SweepScene, results: &[StateResult]) -> Analysis {
         critical_stress_ratio,
         critical_state_line,
         paths: summaries.iter().flatten().cloned().collect(),
+        calibration: super::calibration::calibrate(sweep, results),
         warnings,
         paths_per_state: sweep.sweep.paths.len(),
     }

@@ -13,8 +13,10 @@
 //! ```
 
 mod analysis;
+mod calibration;
 mod columns;
 mod netcdf;
+mod opensees;
 mod report;
 mod runner;
 mod sweep;
@@ -66,5 +68,11 @@ pub fn write(sweep: &SweepScene, results: &[StateResult], out: &Path) -> Result<
     atomically(&path, |tmp| {
         std::fs::write(tmp, &json).map_err(|e| e.to_string())
     })?;
+    calibration::write_curves(&analysis.calibration, &out.join("calibration"))?;
+    opensees::write_opensees(
+        &analysis.calibration,
+        &out.join("opensees"),
+        "the scene's units",
+    )?;
     report::report(&out.join("report.png"), &analysis, results, sweep)
 }

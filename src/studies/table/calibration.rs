@@ -1,0 +1,198 @@
+//! The elasto-plastic laws calibrated on a sweep's element tests (`params.json`
+//! `calibration`), and their predictions beside the DEM along every path
+//! (`calibration/NAME_STATE.csv`).
+
+use super::runner::StateResult;
+use super::sweep::{path_name, StateSpec, SweepScene};
+use crate::analysis::calibrate::{
+    cam_clay, drucker_prager, simulate, young_poisson, ElementPath, Prediction, Test,
+};
+use crate::driver::experiment::Row;
+use crate::outputs::Table;
+use crate::scene::{Direction, Path as LoadPath, Stage};
+use serde::Serialize;
+use std::path::Path;
+
+/// SANISAND (Dafalias & Manzari 2004) is not calibrated yet: said in `params.json`
+/// rather than left out silently.
+const SANISAND: &str = "not calibrated: Manzari–Dafalias (SANISAND 2004) is not implemented \
+     in this version (issue 14); Drucker–Prager and Modified Cam-Clay are";
+
+#[derive(Serialize, Default)]
+pub struct Calibration {
+    /// One set per class of states (dense: frictionless preparation; loose:
+    /// `sweep.loose`), fitted to its drained triaxial paths.
+    pub drucker_prager: Vec<drucker_prager::Calibrated>,
+    pub modified_cam_clay: Option<cam_clay::Calibrated>,
+    pub sanisand: Option<&'static str>,
+    /// Why a law could not be calibrated on this sweep.
+    pub errors: Vec<String>,
+    /// Every calibration path, with each law's prediction.
+    #[serde(skip)]
+    pub curves: Vec<(ElementPath, Vec<(&'static str, Prediction)>)>,
+}
+
+/// A DEM path in the axisymmetric invariants (compression positive).
+fn element_path(
+    label: String,
+    test: Test,
+    loose: bool,
+    r: &StateResult,
+    rows: &[Row],
+) -> ElementPath {
+    let start = rows[0].strain;
+    let mut path = ElementPath {
+        label,
+        test,
+        loose,
+        eps_a: vec![],
+        eps_v: vec![],
+        eps_q: vec![],
+        p: vec![],
+        q: vec![],
+        e: vec![],
+        stage_starts: vec![0],
+        elastic: r
+            .tangent
+            .as_ref()
+            .map(|t| (t.elastic_moduli.bulk, t.elastic_moduli.shear)),
+    };
+    for (i, row) in rows.iter().enumerate() {
+        let e = row.strain - start;
+        let (ea, er) = (-e[(2, 2)], -0.5 * (e[(0, 0)] + e[(1, 1)]));
+        let s = &row.tensors.stress;
+        let (sa, sr) = (-s[(2, 2)], -0.5 * (s[(0, 0)] + s[(1, 1)]));
+        path.eps_a.push(ea);
+        path.eps_v.push(ea + 2.0 * er);
+        path.eps_q.push(2.0 * (ea - er) / 3.0);
+        path.p.push((sa + 2.0 * sr) / 3.0);
+        path.q.push(sa - sr);
+        path.e.push(1.0 / row.tensors.volume_fraction - 1.0);
+        if i > 1 && row.stage != rows[i - 1].stage {
+            path.stage_starts.push(i);
+        }
+    }
+    path
+}
+
+fn test_of(stage: &Stage) -> Option<Test> {
+    match (stage.path, stage.direction) {
+        (LoadPath::Triaxial, Direction::Loading) => Some(Test::Triaxial),
+        (LoadPath::Oedometric | LoadPath::Isotropic, _) => Some(Test::Strain),
+        _ => None,
+    }
+}
+
+pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
+    let mut paths: Vec<(ElementPath, LoadPath, Option<f64>)> = Vec::new();
+    for r in results {
+        let loose = matches!(r.spec, StateSpec::LoosePressure(_));
+        for (stage, rows) in sweep.sweep.paths.iter().zip(&r.paths) {
+            if let (Some(test), true) = (test_of(stage), rows.len() > 2) {
+                let label = format!("{}_{}", path_name(stage), r.spec.label());
+                paths.push((
+                    element_path(label, test, loose, r, rows),
+                    stage.path,
+                    r.spec.pressure(),
+                ));
+            }
+        }
+    }
+    let mut out = Calibration {
+        sanisand: Some(SANISAND),
+        ..Calibration::default()
+    };
+    let of = |loose: bool, kind: LoadPath| -> Vec<&ElementPath> {
+        paths
+            .iter()
+            .filter(|(p, k, _)| p.loose == loose && *k == kind)
+            .map(|(p, _, _)| p)
+            .collect()
+    };
+    for (loose, name) in [(false, "dense"), (true, "loose")] {
+        let triaxial = of(loose, LoadPath::Triaxial);
+        if triaxial.is_empty() {
+            continue;
+        }
+        match drucker_prager::calibrate(name, &triaxial, &of(loose, LoadPath::Oedometric)) {
+            Ok(c) => out.drucker_prager.push(c),
+            Err(e) => out.errors.push(e),
+        }
+    }
+    // Cam-Clay describes the loose side of the critical state; calibrated on the loose
+    // states when the sweep has them, predicting the others.
+    let loose = paths.iter().any(|(p, _, _)| p.loose);
+    let isotropic = of(loose, LoadPath::Isotropic);
+    let top = paths
+        .iter()
+        .filter(|(p, _, _)| p.loose == loose)
+        .filter_map(|(_, _, pressure)| *pressure)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let nc: Vec<&ElementPath> = paths
+        .iter()
+        .filter(|(p, k, pr)| p.loose == loose && *k == LoadPath::Isotropic && *pr == Some(top))
+        .map(|(p, _, _)| p)
+        .collect();
+    let triaxial = of(loose, LoadPath::Triaxial);
+    let mut predicted = of(!loose, LoadPath::Triaxial);
+    predicted.extend(of(loose, LoadPath::Oedometric));
+    let nus: Vec<f64> = triaxial
+        .iter()
+        .filter_map(|p| p.elastic.map(|(k, g)| young_poisson(k, g).1))
+        .collect();
+    if !isotropic.is_empty() && !triaxial.is_empty() && !nus.is_empty() {
+        let nu = nus.iter().sum::<f64>() / nus.len() as f64;
+        let class = if loose { "loose" } else { "dense" };
+        match cam_clay::calibrate(class, &isotropic, &nc, &triaxial, &predicted, nu) {
+            Ok(c) => out.modified_cam_clay = Some(c),
+            Err(e) => out.errors.push(e),
+        }
+    }
+    for (path, _, _) in paths {
+        let mut preds = Vec::new();
+        if let Some(dp) = out
+            .drucker_prager
+            .iter()
+            .find(|c| (c.states == "loose") == path.loose)
+        {
+            if let Ok(pr) = drucker_prager::start(dp.law, &path).and_then(|m| simulate(m, &path)) {
+                preds.push(("drucker_prager", pr));
+            }
+        }
+        if let Some(law) = out.modified_cam_clay.as_ref().and_then(|c| c.law) {
+            if let Ok(pr) = simulate(law.point(path.e[0], path.p[0], path.q[0]), &path) {
+                preds.push(("modified_cam_clay", pr));
+            }
+        }
+        out.curves.push((path, preds));
+    }
+    out
+}
+
+/// `calibration/NAME_STATE.csv`: the DEM path in the axisymmetric invariants
+/// (compression positive, stress units of the scene) and each law's prediction.
+pub fn write_curves(c: &Calibration, dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for (path, preds) in &c.curves {
+        let mut t = Table::default();
+        t.push_f64("eps_a", path.eps_a.clone());
+        t.push_f64("eps_v", path.eps_v.clone());
+        t.push_f64("eps_q", path.eps_q.clone());
+        t.push_f64("p", path.p.clone());
+        t.push_f64("q", path.q.clone());
+        t.push_f64("stress_ratio", ratio(&path.q, &path.p));
+        t.push_f64("void_ratio", path.e.clone());
+        for (name, pr) in preds {
+            t.push_f64(&format!("{name}_p"), pr.p.clone());
+            t.push_f64(&format!("{name}_q"), pr.q.clone());
+            t.push_f64(&format!("{name}_stress_ratio"), ratio(&pr.q, &pr.p));
+            t.push_f64(&format!("{name}_eps_v"), pr.eps_v.clone());
+        }
+        t.write_csv(&dir.join(format!("{}.csv", path.label)))?;
+    }
+    Ok(())
+}
+
+fn ratio(q: &[f64], p: &[f64]) -> Vec<f64> {
+    q.iter().zip(p).map(|(q, p)| q / p).collect()
+}

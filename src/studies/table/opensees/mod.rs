@@ -1,0 +1,135 @@
+//! `opensees/`: the calibrated laws as OpenSees materials (a Tcl and a Python snippet
+//! per law), `materials.json` (the material of every triaxial path's state) and
+//! `triaxial.py`, the one-element drained triaxial test that replays the DEM paths.
+//!
+//! OpenSees' `DruckerPrager` (Petek, Mackenzie-Helnwein & Arduino) is
+//! f = ‖s‖ + ρ I₁ − √(2/3) σ_Y with flow potential ‖s‖ + ρ̄ I₁, tension positive. In
+//! triaxial compression ‖s‖ = √(2/3) q and I₁ = −3p, so q = 3√(3/2) ρ p + σ_Y: a
+//! critical stress ratio η and attraction a give ρ = η/(3√(3/2)) and σ_Y = η a, and a
+//! dilatancy ratio d gives ρ̄ = d/(3√(3/2)). It hardens in σ_Y only, so the snippet is
+//! the perfectly plastic law at the critical state (η_cs, no dilatancy).
+
+use super::calibration::Calibration;
+use crate::outputs::atomically;
+use serde::Serialize;
+use std::path::Path;
+
+const TRIAXIAL: &str = include_str!("triaxial.py");
+
+#[derive(Serialize)]
+struct Material {
+    model: String,
+    path: String,
+    p0: f64,
+    eta_cs: f64,
+    /// `ops.nDMaterial(*material)`.
+    material: (
+        String,
+        u32,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+        f64,
+    ),
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    atomically(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| format!("{}: {e}", path.display()))
+    })
+}
+
+pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), String> {
+    if c.drucker_prager.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let s = 3.0 * 1.5f64.sqrt();
+    let mut materials = Vec::new();
+    for set in &c.drucker_prager {
+        let law = set.law;
+        let (rho, sigma_y) = (law.eta_cs / s, law.eta_cs * law.a);
+        let mut tcl = format!(
+            "# Drucker–Prager at the critical state, calibrated by grainlaw on the {} states\n\
+             # (η_cs = {:.6}, attraction a = {:.6e}); stresses in {units}, tension positive.\n\
+             # nDMaterial DruckerPrager tag K G sigmaY rho rhoBar Kinf Ko delta1 delta2 H theta density\n",
+            set.states, law.eta_cs, law.a
+        );
+        let mut py = format!(
+            "# Drucker–Prager at the critical state, calibrated by grainlaw on the {} states\n\
+             # (η_cs = {:.6}, a = {:.6e}); stresses in {units}, tension positive.\n\
+             import openseespy.opensees as ops\n\n\n\
+             def define(tag, state):\n    \"\"\"The material of one state (its probed K and G).\"\"\"\n    K, G = STATES[state]\n    \
+             ops.nDMaterial(\"DruckerPrager\", tag, K, G, {sigma_y:.9e}, {rho:.9e}, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)\n\n\n\
+             STATES = {{\n",
+            set.states, law.eta_cs, law.a
+        );
+        for (tag, el) in set.elastic.iter().enumerate() {
+            tcl.push_str(&format!(
+                "# {} (p0 = {:.6}, E = {:.6e}, ν = {:.4})\nnDMaterial DruckerPrager {} {:.9e} {:.9e} {sigma_y:.9e} {rho:.9e} 0.0 0.0 0.0 0.0 0.0 0.0 1.0 0.0\n",
+                el.path, el.p, el.youngs, el.poisson, tag + 1, el.bulk, el.shear
+            ));
+            let state = el.path.split_once('_').map_or("", |(_, s)| s);
+            py.push_str(&format!(
+                "    \"{state}\": ({:.9e}, {:.9e}),  # p0 = {:.6}\n",
+                el.bulk, el.shear, el.p
+            ));
+            if el.path.starts_with("triaxial") {
+                materials.push(Material {
+                    model: format!("drucker_prager_{}", set.states),
+                    path: el.path.clone(),
+                    p0: el.p,
+                    eta_cs: law.eta_cs,
+                    material: (
+                        "DruckerPrager".into(),
+                        1,
+                        el.bulk,
+                        el.shear,
+                        sigma_y,
+                        rho,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        1.0,
+                        0.0,
+                    ),
+                });
+            }
+        }
+        py.push_str("}\n");
+        write(
+            &dir.join(format!("drucker_prager_{}.tcl", set.states)),
+            &tcl,
+        )?;
+        write(&dir.join(format!("drucker_prager_{}.py", set.states)), &py)?;
+    }
+    if let Some(mcc) = &c.modified_cam_clay {
+        let text = match &mcc.note {
+            Some(note) => format!(
+                "# Modified Cam-Clay ({} states): no OpenSees BoundingCamClay written.\n# {note}\n",
+                mcc.states
+            ),
+            None => format!(
+                "# Modified Cam-Clay ({} states): see params.json calibration.modified_cam_clay;\n\
+                 # OpenSees' BoundingCamClay is a bounding-surface variant whose parameters do\n\
+                 # not map one to one: not written by this version.\n",
+                mcc.states
+            ),
+        };
+        write(&dir.join("modified_cam_clay.txt"), &text)?;
+    }
+    let json = serde_json::to_string_pretty(&materials).map_err(|e| e.to_string())?;
+    write(&dir.join("materials.json"), &json)?;
+    write(&dir.join("triaxial.py"), TRIAXIAL)
+}

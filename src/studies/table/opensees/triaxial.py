@@ -1,0 +1,108 @@
+"""One-element drained triaxial test in OpenSeesPy, replaying the DEM paths.
+
+    python opensees/triaxial.py [--tolerance 0.05]
+
+Written by `grainlaw table` into OUT/opensees/ beside `materials.json` (the OpenSees
+material of each calibrated law, per state) and read with the DEM curves of
+OUT/calibration/triaxial_STATE.csv. A unit `stdBrick` (8 nodes, symmetry planes x = 0,
+y = 0, z = 0 on rollers) is confined by nodal loads to the state's p0 (stress tension
+positive in OpenSees, compression here as in the tables: p > 0, ε_v > 0 compaction),
+then compressed along z in displacement control to the DEM path's final axial strain
+with the lateral loads held (drained). It prints, per path, the largest error of q/p
+and of ε_v against the DEM, relative to the DEM curve's largest magnitude, up to the
+DEM's peak q/p and over the whole path, and the q/p it ends at.
+
+The check that fails (exit status 1): the material must carry, at the end of the path,
+the critical stress ratio η_cs it was given (within --tolerance): that is what the
+perfectly plastic OpenSees DruckerPrager is, so a wrong translation of the calibrated
+parameters into OpenSees' (ρ, σ_Y, ρ̄) shows here. The errors against the DEM are
+reported, not asserted: OpenSees' DruckerPrager hardens in σ_Y only (no frictional
+hardening or softening), so it misses a dense sample's peak by (η_peak − η_cs)/η_peak.
+"""
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+import openseespy.opensees as ops
+
+HERE = Path(__file__).resolve().parent
+
+
+def replay(material, p0, strains):
+    """q/p, ε_v (compression positive) at the axial strains `strains` (ascending)."""
+    ops.wipe()
+    ops.model("basic", "-ndm", 3, "-ndf", 3)
+    corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+    for i, (x, y, z) in enumerate(corners):
+        ops.node(i + 1, float(x), float(y), float(z))
+        ops.fix(i + 1, int(x == 0), int(y == 0), int(z == 0))
+    ops.nDMaterial(*material)
+    ops.element("stdBrick", 1, 1, 2, 3, 4, 5, 6, 7, 8, 1)
+    for n in (6, 7, 8):
+        ops.equalDOF(5, n, 3)
+    ops.timeSeries("Linear", 1)
+    ops.pattern("Plain", 1, 1)
+    for i, (x, y, z) in enumerate(corners):
+        ops.load(i + 1, -p0 / 4 * (x == 1), -p0 / 4 * (y == 1), -p0 / 4 * (z == 1))
+    ops.system("FullGeneral")
+    ops.numberer("Plain")
+    ops.constraints("Transformation")
+    ops.test("NormDispIncr", 1e-12, 50)
+    ops.algorithm("Newton")
+    ops.integrator("LoadControl", 0.1)
+    ops.analysis("Static")
+    if ops.analyze(10) != 0:
+        raise SystemExit("OpenSees: the confinement did not converge")
+    ops.loadConst("-time", 0.0)
+    ops.timeSeries("Linear", 2)
+    ops.pattern("Plain", 2, 2)
+    ops.load(5, 0.0, 0.0, -1.0)
+    out = []
+    done = 0.0
+    for target in strains[1:]:
+        ops.integrator("DisplacementControl", 5, 3, -(target - done))
+        if ops.analyze(1) != 0:
+            raise SystemExit(f"OpenSees: the axial step to ε_a = {target:.4g} did not converge")
+        done = target
+        s = ops.eleResponse(1, "stresses")[:6]
+        sa, sr = -s[2], -0.5 * (s[0] + s[1])
+        p, q = (sa + 2 * sr) / 3, sa - sr
+        ev = -ops.nodeDisp(5, 3) - ops.nodeDisp(2, 1) - ops.nodeDisp(4, 2)
+        out.append((q / p, ev))
+    return out
+
+
+def main():
+    tol = float(sys.argv[sys.argv.index("--tolerance") + 1]) if "--tolerance" in sys.argv else 0.05
+    materials = json.loads((HERE / "materials.json").read_text())
+    failed = []
+    for m in materials:
+        dem_path = HERE.parent / "calibration" / f"{m['path']}.csv"
+        with open(dem_path) as f:
+            rows = list(csv.DictReader(f))
+        ea = [float(r["eps_a"]) for r in rows]
+        eta = [float(r["stress_ratio"]) for r in rows]
+        ev = [float(r["eps_v"]) for r in rows]
+        got = replay(m["material"], m["p0"], ea)
+        peak = max(range(len(eta)), key=lambda i: eta[i])
+        se = max(abs(x) for x in eta)
+        sv = max(abs(x) for x in ev) or 1.0
+        err = lambda upto: (max(abs(got[i - 1][0] - eta[i]) / se for i in range(1, upto + 1)),
+                            max(abs(got[i - 1][1] - ev[i]) / sv for i in range(1, upto + 1)))
+        e_peak, e_end = err(max(peak, 1)), err(len(eta) - 1)
+        end = got[-1][0]
+        print(f"opensees {m['model']} {m['path']}: q/p to the peak {e_peak[0]:.3f}, at the end "
+              f"{e_end[0]:.3f}; ε_v to the peak {e_peak[1]:.3f}, at the end {e_end[1]:.3f} "
+              f"(relative to the DEM curves); ends at q/p {end:.4f} (η_cs {m['eta_cs']:.4f})")
+        if not abs(end - m["eta_cs"]) <= tol * m["eta_cs"]:
+            failed.append(m["path"])
+    if failed:
+        print("FAILED: the OpenSees material does not carry its η_cs: " + ", ".join(failed))
+        sys.exit(1)
+    print("opensees: every material carries its calibrated critical stress ratio")
+
+
+if __name__ == "__main__":
+    main()
