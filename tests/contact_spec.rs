@@ -54,16 +54,20 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 fn assert_same_table(reference: &Path, got: &Path) {
     let (h0, r0) = read_csv(reference);
     let (h1, r1) = read_csv(got);
-    assert_eq!(h0, h1, "columns of {}", got.display());
     assert_eq!(r0.len(), r1.len(), "rows of {}", got.display());
+    // Columns added since the reference (new outputs) are allowed; every reference
+    // column must be there with its values.
     for (c, name) in h0.iter().enumerate() {
+        let Some(c1) = h1.iter().position(|h| h == name) else {
+            panic!("{}: column {name} is gone", got.display());
+        };
         let scale = r0
             .iter()
             .map(|r| r[c].abs())
             .filter(|x| x.is_finite())
             .fold(0.0, f64::max);
         for (k, (a, b)) in r0.iter().zip(&r1).enumerate() {
-            let (a, b) = (a[c], b[c]);
+            let (a, b) = (a[c], b[c1]);
             if a.is_nan() && b.is_nan() {
                 continue;
             }

@@ -139,3 +139,78 @@ fn restitution_depends_on_speed_through_k2_of_the_largest_overlap() {
         }
     }
 }
+
+/// The long-range attraction −f_a (1 + δ/s_c) over the gap −δ < s_c (continuing the
+/// constant −f_a the law adds in contact) is conservative: two spheres that start at
+/// gap s₀ with approach speed v₀ touch with ½ m_red v² = ½ m_red v₀² + [U(−s₀) − U(0)],
+/// U(δ) = −f_a (s_c + δ)²/(2 s_c), i.e. v² = v₀² + f_a (s_c² − (s_c − s₀)²)/(m_red s_c)
+/// for s₀ < s_c, and the whole f_a s_c/m_red from beyond s_c (the neighbour search must
+/// find the pair at the distance s_c, not at touching). Checked at the last step before
+/// touching, at gap g, where v² = v₀² + f_a [(s_c − g)² − (s_c − s₀)²]/(m_red s_c) (the
+/// first step in contact mixes in the repulsion). Second-order integration over ~300
+/// steps of a smooth force: tolerance 1e-5 on v.
+#[test]
+fn long_range_attraction_pulls_pairs_in_from_a_distance() {
+    use grainlaw_rve::cell::Cell;
+    use grainlaw_rve::particles::Particles;
+    use grainlaw_rve::Options;
+    use nalgebra::Vector3;
+    let (fa, sc) = (10.0, 0.05);
+    let contact = ContactSpec {
+        normal: NormalSpec::Hysteretic(HystereticSpec {
+            loading_stiffness: K1,
+            unloading_stiffness: 2.0 * K1,
+            attraction_force: fa,
+            attraction_range: sc,
+            ..HystereticSpec::default()
+        }),
+        tangential: TangentialSpec::None(Default::default()),
+        ..ContactSpec::default()
+    };
+    let pair = MeanPair::of_spheres(R, DENSITY);
+    let law = contact.build(&pair).unwrap();
+    for (gap, v0) in [(0.5 * sc, 0.0), (1.5 * sc, 0.2)] {
+        let mut p = Particles::default();
+        let c = Vector3::new(5.0, 5.0, 5.0);
+        let half = Vector3::x() * (R + 0.5 * gap);
+        p.push(c + half, R, DENSITY);
+        p.push(c - half, R, DENSITY);
+        p.v[0] = -Vector3::x() * (0.5 * v0);
+        p.v[1] = Vector3::x() * (0.5 * v0);
+        let cell = Cell::orthogonal(10.0, 10.0, 10.0).unwrap();
+        let options = Options {
+            sort_particles: false,
+            ..Options::default()
+        };
+        let mut sys = law.system(p, cell, options).unwrap();
+        if gap < sc {
+            let f = sys.particles().force[0].x;
+            let expected = -fa * (1.0 - gap / sc);
+            assert!(
+                (f - expected).abs() < 1e-12 * fa,
+                "force at the gap {f} vs {expected}"
+            );
+        }
+        let state = |s: &dyn grainlaw_rve::Rve| {
+            let p = s.particles();
+            (2.0 * R - (p.x[0] - p.x[1]).norm(), (p.v[1] - p.v[0]).x)
+        };
+        let (mut d_prev, mut v_prev) = state(&*sys);
+        loop {
+            sys.step().unwrap();
+            let (d, v) = state(&*sys);
+            if d >= 0.0 {
+                break;
+            }
+            (d_prev, v_prev) = (d, v);
+            assert!(sys.time() < 10.0, "the spheres never touched");
+        }
+        let (s0, g) = (gap.min(sc), -d_prev);
+        let gained = fa * ((sc - g).powi(2) - (sc - s0).powi(2)) / (pair.m_red * sc);
+        let expected = (v0 * v0 + gained).sqrt();
+        assert!(
+            ((v_prev - expected) / expected).abs() < 1e-5,
+            "gap {gap}: {v_prev} at gap {g:e}, expected {expected}"
+        );
+    }
+}

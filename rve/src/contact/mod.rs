@@ -131,6 +131,11 @@ pub trait ContactLaw: Clone + Send + Sync + Debug + 'static {
 
     fn interact(&self, s: &ContactState, h: &mut Self::History, dt: f64) -> PairForce;
 
+    /// The force of a pair apart (δ < 0) but within [`ContactLaw::reach`]: the
+    /// long-range part alone; the parts that act only while touching forget their
+    /// history.
+    fn interact_gap(&self, s: &ContactState, h: &mut Self::History) -> PairForce;
+
     /// Elastic energy stored in the contact (for energy bookkeeping, not the time loop).
     fn energy(&self, s: &ContactState, h: &Self::History) -> f64;
 
@@ -242,6 +247,18 @@ where
             force: s.n * fnorm.force + ft,
             torque_i: -n_x_ft * s.arm_i() + extra,
             torque_j: -n_x_ft * s.arm_j() - extra,
+        }
+    }
+
+    #[inline(always)]
+    fn interact_gap(&self, s: &ContactState, h: &mut Self::History) -> PairForce {
+        h.tangential = Default::default();
+        h.rolling = Default::default();
+        h.torsion = Default::default();
+        PairForce {
+            force: s.n * self.normal.gap_force(s, &mut h.normal),
+            torque_i: Vector3::zeros(),
+            torque_j: Vector3::zeros(),
         }
     }
 

@@ -171,7 +171,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
                 let theta = crossing(prev_d2, d2, touch);
                 let mut at_touch = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
                 at_touch.overlap = 0.0;
-                let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+                let jump = self.jump(&at_touch, &pair.history);
                 *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
                 nudged = true;
                 scaled(&jump, theta - 0.5)
@@ -182,6 +182,23 @@ impl<L: ContactLaw> PairContext<'_, L> {
             return nudged;
         }
         let state = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+        if d2 >= touch * touch {
+            // Apart but within the law's reach (only laws with a reach get here): the
+            // long-range force alone; if the pair touched at the step before, the
+            // touching jump ends inside this step, as in the parted branch.
+            let gap = law.interact_gap(&state, &mut pair.history);
+            if !(self.corrected && prev_d2 < touch * touch) {
+                *o = gap;
+                return false;
+            }
+            let theta = crossing(prev_d2, d2, touch);
+            let mut at_touch = state;
+            at_touch.overlap = 0.0;
+            let jump = self.jump(&at_touch, &pair.history);
+            *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
+            *o = add(&gap, &scaled(&jump, theta - 0.5));
+            return true;
+        }
         if prev_d2 < touch * touch || prev_d2.is_nan() {
             *o = law.interact(&state, &mut pair.history, dt);
             return false;
@@ -197,10 +214,24 @@ impl<L: ContactLaw> PairContext<'_, L> {
         }
         let mut at_touch = state;
         at_touch.overlap = 0.0;
-        let jump = law.interact(&at_touch, &mut pair.history.clone(), 0.0);
+        let jump = self.jump(&at_touch, &pair.history);
         *nu = jump.force * (0.5 * theta * theta * dt2);
         *o = add(&f, &scaled(&jump, theta - 0.5));
         true
+    }
+
+    /// The force's jump at touching: the contact force at δ = 0⁺ less the long-range
+    /// force at 0⁻ (zero for laws without reach, so the subtraction is exact), without
+    /// changing the history.
+    #[inline]
+    fn jump(&self, at_touch: &ContactState, history: &L::History) -> PairForce {
+        let inside = self.law.interact(at_touch, &mut history.clone(), 0.0);
+        let outside = self.law.interact_gap(at_touch, &mut history.clone());
+        PairForce {
+            force: inside.force - outside.force,
+            torque_i: inside.torque_i - outside.torque_i,
+            torque_j: inside.torque_j - outside.torque_j,
+        }
     }
 }
 

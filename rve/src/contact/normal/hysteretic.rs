@@ -37,6 +37,10 @@ pub struct Hysteretic {
     /// φ_f, the plastic-flow depth as a fraction of a12 (`None`: constant k2).
     pub phi_f: Option<f64>,
     pub dashpot: Dashpot,
+    /// f_a, the reversible long-range attraction at touching (0: none) …
+    pub attraction: f64,
+    /// … which falls linearly to zero at the gap s_c beyond touching.
+    pub attraction_range: f64,
 }
 
 /// The history of a hysteretic contact: the largest overlap reached (reset on the
@@ -64,6 +68,30 @@ impl Hysteretic {
             self.k2
         } else {
             self.k1 + (self.k2 - self.k1) * max_overlap / flow_limit
+        }
+    }
+
+    /// s_c when the law attracts beyond touching, else 0.
+    #[inline(always)]
+    fn reach_of(&self) -> f64 {
+        if self.attraction > 0.0 {
+            self.attraction_range
+        } else {
+            0.0
+        }
+    }
+
+    /// The potential of the attraction (f = dU/dδ for the repulsive-positive normal
+    /// force), zero beyond s_c: −f_a (s_c + δ)²/(2 s_c) over the gap, −f_a (s_c/2 + δ)
+    /// in contact.
+    fn attraction_energy(&self, d: f64) -> f64 {
+        let (fa, sc) = (self.attraction, self.attraction_range);
+        if fa == 0.0 || d <= -sc {
+            0.0
+        } else if d < 0.0 {
+            -fa * (sc + d) * (sc + d) / (2.0 * sc)
+        } else {
+            -fa * (0.5 * sc + d)
         }
     }
 
@@ -101,14 +129,19 @@ impl Part for Hysteretic {
     /// ½ kc δ², counted negative: it is released, not stored, when the contact opens).
     fn energy(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
         let d = s.overlap;
+        let attraction = self.attraction_energy(d);
+        if d <= 0.0 {
+            return attraction;
+        }
         let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
         let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
         let f = k2 * (d - d0);
-        if f > -self.kc * d {
-            0.5 * k2 * (d - d0) * (d - d0)
-        } else {
-            -0.5 * self.kc * d * d
-        }
+        attraction
+            + if f > -self.kc * d {
+                0.5 * k2 * (d - d0) * (d - d0)
+            } else {
+                -0.5 * self.kc * d * d
+            }
     }
 
     fn jumps_at_touch(&self) -> bool {
@@ -119,12 +152,27 @@ impl Part for Hysteretic {
 impl NormalLaw for Hysteretic {
     #[inline(always)]
     fn force(&self, s: &ContactState, h: &mut PlasticHistory, _dt: f64) -> NormalForce {
-        let f = self.elastic_force(s, h);
+        let f = self.elastic_force(s, h) - self.attraction;
         let total = f + self.dashpot.of(s.m_red) * s.overlap_rate;
         NormalForce {
             force: total,
-            friction_load: (total + self.kc * s.overlap).max(0.0),
+            friction_load: (total + self.kc * s.overlap + self.attraction).max(0.0),
         }
+    }
+
+    /// The long-range tail −f_a (1 + δ/s_c) over the gap −δ < s_c.
+    #[inline(always)]
+    fn gap_force(&self, s: &ContactState, _h: &mut PlasticHistory) -> f64 {
+        -self.attraction * (1.0 + s.overlap / self.attraction_range).max(0.0)
+    }
+
+    #[inline(always)]
+    fn reach(&self, _radius_i: f64, _radius_j: f64, _h: &PlasticHistory) -> f64 {
+        self.reach_of()
+    }
+
+    fn max_reach(&self, _max_radius: f64) -> f64 {
+        self.reach_of()
     }
 
     /// The elastic half period on the stiffest branch, π sqrt(m/k̂2): the time step
@@ -150,7 +198,7 @@ impl NormalLaw for Hysteretic {
     /// has a closed form only without adhesion and with a constant k2:
     /// π/2 [sqrt(m/k1) + sqrt(m/k2)] + δ0/(e v) (the overlap closes in free flight).
     fn closed_form(&self, m_red: f64, r_eff: f64, speed: f64) -> ClosedForm {
-        if self.dashpot != Dashpot::default() {
+        if self.dashpot != Dashpot::default() || self.attraction != 0.0 {
             return ClosedForm::default();
         }
         let limit = self.flow_limit(r_eff);
@@ -195,6 +243,10 @@ pub struct HystereticSpec {
     pub damping: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub damping_per_mass: Option<f64>,
+    /// f_a: a reversible attraction beyond touching (0: none) …
+    pub attraction_force: f64,
+    /// … reaching this gap s_c.
+    pub attraction_range: f64,
 }
 
 impl Default for HystereticSpec {
@@ -206,6 +258,8 @@ impl Default for HystereticSpec {
             plastic_flow_depth: None,
             damping: None,
             damping_per_mass: None,
+            attraction_force: 0.0,
+            attraction_range: 0.0,
         }
     }
 }
@@ -241,6 +295,16 @@ impl LawSpec for HystereticSpec {
             self.damping.unwrap_or_default(),
             "one of damping and damping_per_mass",
         )?;
+        check(
+            self.attraction_force.is_finite() && self.attraction_force >= 0.0,
+            table,
+            "attraction_force",
+            self.attraction_force,
+            ">= 0, finite",
+        )?;
+        if self.attraction_force > 0.0 {
+            positive(table, "attraction_range", self.attraction_range)?;
+        }
         for (field, d) in [
             ("damping", self.damping),
             ("damping_per_mass", self.damping_per_mass),
@@ -262,6 +326,8 @@ impl LawSpec for HystereticSpec {
                 gamma: self.damping.unwrap_or(0.0),
                 gamma_per_mass: self.damping_per_mass.unwrap_or(0.0),
             },
+            attraction: self.attraction_force,
+            attraction_range: self.attraction_range,
         }
     }
 }

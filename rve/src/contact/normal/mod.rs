@@ -39,6 +39,13 @@ pub trait NormalLaw: Part {
         0.0
     }
 
+    /// The force of a pair apart by the gap −δ > 0 within [`NormalLaw::reach`] (zero for
+    /// laws that end at touching; the kernel asks only laws with a reach).
+    #[inline(always)]
+    fn gap_force(&self, _s: &ContactState, _h: &mut Self::History) -> f64 {
+        0.0
+    }
+
     /// The largest reach of any pair with radii up to `max_radius`.
     fn max_reach(&self, _max_radius: f64) -> f64 {
         0.0

@@ -149,6 +149,7 @@ impl SinterSpec {
             plastic_flow_depth: None,
             damping: self.damping,
             damping_per_mass: self.damping_per_mass,
+            ..HystereticSpec::default()
         }
     }
 }
