@@ -13,12 +13,18 @@
 //! the k̂2 branch (no more plastic work, as in MercuryDPM and YADE); on the adhesive
 //! branch it is reset so that a reloading k2 line starts there,
 //! δ_max = (k2 + kc)/(k2 − k1) δ. Without `plastic_flow_depth` φ_f, k2 = k̂2 throughout.
-//! The Coulomb limit of friction uses the adhesion-augmented load f_n + kc δ.
+//! The Coulomb limit of friction uses the adhesion-augmented load f_n + kc δ (+ f_a).
+//!
+//! Optionally a reversible long-range attraction (the lecture's "long range force"):
+//! −f_a added in contact and −f_a (1 + δ/s_c) over the gap 0 < −δ < s_c, continuous at
+//! touching and conservative (potential −f_a (s_c + δ)²/(2 s_c) over the gap); the
+//! contact then lasts while the gap is below s_c, which the neighbour search covers.
 //!
 //! Scene table `[contact.normal] model = "hysteretic"`: `loading_stiffness` k1
 //! (default 5e4), `unloading_stiffness` k̂2 (default 1e5, > k1), `adhesion_stiffness` kc
-//! (default 0), `plastic_flow_depth` φ_f (optional, > 0), and a dashpot `damping` γ or
-//! `damping_per_mass` γ/m_red (default none).
+//! (default 0), `plastic_flow_depth` φ_f (optional, > 0), a dashpot `damping` γ or
+//! `damping_per_mass` γ/m_red (default none), `attraction_force` f_a (default 0) and
+//! `attraction_range` s_c.
 
 use super::super::error::{check, positive, ContactError};
 use super::super::spec::{ClosedForm, Dashpot, LawSpec, MeanPair, Scale};
