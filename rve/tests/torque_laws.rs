@@ -14,6 +14,7 @@
 use grainlaw_rve::cell::Cell;
 use grainlaw_rve::contact::torque::rolling::RollingSpringSpec;
 use grainlaw_rve::contact::torque::torsion::TorsionSpringSpec;
+use grainlaw_rve::contact::torque::ResistanceSpec;
 use grainlaw_rve::contact::{
     ContactSpec, CoulombSpec, LinearSpec, MeanPair, NormalSpec, RollingSpec, TangentialSpec,
     TorsionSpec,
@@ -46,18 +47,18 @@ fn law(axis: Axis, mu: f64, stiffness_ratio: f64, damping_ratio: f64) -> Contact
     };
     match axis {
         Axis::Rolling => {
-            spec.rolling = RollingSpec::Coulomb(RollingSpringSpec {
+            spec.rolling = RollingSpec::Coulomb(RollingSpringSpec(ResistanceSpec {
                 friction: mu,
                 stiffness_ratio,
                 damping_ratio,
-            })
+            }))
         }
         Axis::Torsion => {
-            spec.torsion = TorsionSpec::Coulomb(TorsionSpringSpec {
+            spec.torsion = TorsionSpec::Coulomb(TorsionSpringSpec(ResistanceSpec {
                 friction: mu,
                 stiffness_ratio,
                 damping_ratio,
-            })
+            }))
         }
     }
     spec
