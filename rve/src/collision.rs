@@ -147,10 +147,7 @@ pub fn collide(law: &dyn Law, spec: &CollisionSpec) -> Result<CollisionMeasureme
         prev = d;
     }
     let (Some(t_start), Some(t_end)) = (start, end) else {
-        return Err(EngineError::Unstable {
-            step: sys.counters().steps,
-            what: "the spheres did not separate within 200 contact durations (overdamped, or an adhesive law that makes them stick)".into(),
-        });
+        return Err(EngineError::NotSeparated { contact_times: 200 });
     };
     // The last contact impulse is split over two half kicks: read the velocities once
     // the spheres have flown freely for a full step.

@@ -26,6 +26,11 @@ pub enum EngineError {
     CellTooSmall { width: f64, required: f64 },
     #[error("the simulation became unstable at step {step}: {what}")]
     Unstable { step: u64, what: String },
+    #[error(
+        "the spheres did not separate within {contact_times} contact durations: the law \
+         keeps them together (adhesion above its sticking threshold) or is overdamped"
+    )]
+    NotSeparated { contact_times: u64 },
 }
 
 impl EngineError {
