@@ -136,6 +136,9 @@ fn rolling_and_torsion_follow_the_spring_dashpot_closed_form() {
         };
         let coarse = closed_form_error(axis, 50.0);
         let fine = closed_form_error(axis, 200.0);
+        eprintln!(
+            "{name}: largest |Ω/Ω0 − closed form| {coarse:.2e} at t_c/50, {fine:.2e} at t_c/200"
+        );
         assert!(coarse < 5e-3, "{name} at t_c/50: {coarse:e}");
         assert!(fine < 5e-4, "{name} at t_c/200: {fine:e}");
     }
