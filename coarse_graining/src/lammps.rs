@@ -529,6 +529,12 @@ pub fn read_pairs(path: &Path, roles: &[ContactRole]) -> Result<Vec<PairFrame>, 
             if let Some(t) = ft {
                 force += Vector3::new(v[t[0]], v[t[1]], v[t[2]]);
             }
+            if !force.iter().all(|c| c.is_finite()) {
+                return Err(l.error(
+                    k,
+                    format!("pair {a} {b}: the normal plus tangential force overflows"),
+                ));
+            }
             pairs.push((a, b, force));
             lines.push(k);
         }

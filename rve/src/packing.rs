@@ -125,9 +125,13 @@ impl Packing {
                     let id = data_id(f[0], at)?;
                     let d = num(f[2])?;
                     let rho = num(f[3])?;
-                    if !(d > 0.0 && rho > 0.0) {
+                    let mass = std::f64::consts::PI / 6.0 * d * d * d * rho;
+                    // The engine stores 1/m: both must be normal floats.
+                    if !(d > 0.0 && rho > 0.0 && mass.is_normal() && mass.recip().is_normal()) {
                         return Err(format!(
-                            "line {at}: atom {id}: diameter {d} and density {rho} (valid: > 0)"
+                            "line {at}: atom {id}: diameter {d} and density {rho} \
+                             (valid: > 0, with a mass π/6 d³ ρ = {mass:e} and its inverse \
+                             normal finite numbers)"
                         ));
                     }
                     if let Some(first) = atom_line.insert(id, at) {

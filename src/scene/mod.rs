@@ -348,6 +348,23 @@ impl Scene {
         )?;
         positive("particles.radius", p.radius)?;
         positive("particles.density", p.density)?;
+        // Checked whatever the distribution: an unused field is still written back
+        // into the summary and the NetCDF attributes.
+        positive("particles.size_ratio", p.size_ratio)?;
+        check(
+            p.sigma.is_finite() && p.sigma >= 0.0,
+            "particles.sigma",
+            p.sigma,
+            ">= 0, finite",
+        )?;
+        for (field, v) in [
+            ("particles.radii[]", &p.radii),
+            ("particles.fractions[]", &p.fractions),
+        ] {
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(invalid(field, x, "finite"));
+            }
+        }
         match p.distribution {
             Distribution::Uniform => check(
                 p.size_ratio.is_finite() && (1.0..=20.0).contains(&p.size_ratio),
@@ -486,6 +503,13 @@ impl Scene {
             }
             if s.path == Path::Custom {
                 check_custom(s, &f)?;
+            } else if s.control != Control::default() {
+                // Only a custom path reads `control`: anything else would be ignored.
+                return Err(invalid(
+                    &f("control"),
+                    format!("given for path {:?}", s.path),
+                    "only with path = \"custom\"",
+                ));
             }
         }
         check(
