@@ -72,7 +72,9 @@ fn every_scene_in_data_scenes_runs() {
     let mut names: Vec<PathBuf> = std::fs::read_dir(repo("data/scenes"))
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml") && !p.ends_with("sweep.toml"))
+        // Sweep files (a `[sweep]` table, no stages) are `grainlaw table`'s, not scenes.
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| !std::fs::read_to_string(p).unwrap().contains("\n[sweep]"))
         .collect();
     names.sort();
     assert!(names.len() >= 8, "a scene per path: {names:?}");
@@ -350,7 +352,11 @@ fn bad_scenes_are_refused_and_write_nothing() {
         ("bogus = 1\n", "bogus"),
         ("[particles]\nradius = -0.5\n", "particles.radius"),
         ("[particles]\nsize_ratio = 0.5\n", "particles.size_ratio"),
-        ("[time_step]\ndt = 0.01\n", "time step dt"),
+        // With a stage: a scene without one is refused before the time step is chosen.
+        (
+            "[time_step]\ndt = 0.01\n[[stage]]\nstrain = 0.01\n",
+            "time step dt",
+        ),
         (
             "[preparation]\npressure = 100.0\nvolume_fraction = 0.9\n",
             "exactly one",

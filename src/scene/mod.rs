@@ -313,12 +313,14 @@ impl Scene {
     /// new form, and a `model` that names no law with the valid names.
     pub fn from_table(table: toml::Table) -> Result<Scene, String> {
         // One rule for a missing and an empty stage list: both refused, since a
-        // default stage would run a long test nobody asked for.
-        if !table.contains_key("stage") {
-            return Err(no_stage());
-        }
+        // default stage would run a long test nobody asked for. Checked last, so an
+        // unknown or bad field is named first.
+        let has_stages = table.contains_key("stage");
         let scene = Scene::parse_table(table)?;
         scene.validate()?;
+        if !has_stages {
+            return Err(no_stage());
+        }
         Ok(scene)
     }
 
