@@ -5,14 +5,15 @@
 # - fonts-dejavu-core: the font of the PNG plots;
 # - python3-venv: the virtual environment of the scikit-fem check (tests/fem), made in
 #   .venv-fem with the versions pinned in tests/fem/requirements.txt (only by
-#   `scripts/setup.sh --fem`, which scripts/test.sh uses).
+#   `scripts/setup.sh --fem`, which scripts/test.sh uses);
+# - libblas3, liblapack3: the system BLAS/LAPACK that OpenSeesPy's wheel links (--fem).
 # Rust itself (cargo) is assumed; LAMMPS is only a benchmark peer
 # (`apt-get install -y lammps` for `grainlaw bench --lammps`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 need=()
 pkgs=(libnetcdf-dev netcdf-bin pkg-config fonts-dejavu-core)
-[ "${1:-}" = "--fem" ] && pkgs+=(python3-venv)
+[ "${1:-}" = "--fem" ] && pkgs+=(python3-venv libblas3 liblapack3)
 for pkg in "${pkgs[@]}"; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done

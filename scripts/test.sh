@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, set-up included (README's test command; .ci/run runs exactly
-# this): the Rust tests, then the downstream check: `grainlaw table` on a small sweep
-# and the scikit-fem program that solves with its tables (tests/fem/check_table.py).
-# Ends with one total line, counting the FEM check as one test.
+# this): the Rust tests, then the downstream checks: `grainlaw table` on a small sweep,
+# the scikit-fem programs that solve with its tables (tests/fem/check_table.py,
+# check_plastic.py) and the one-element OpenSees test of its materials.
+# Ends with one total line, counting each downstream check as one test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh --fem
@@ -11,14 +12,30 @@ fem=$(mktemp -d)
 trap 'rm -rf "$log" "$fem"' EXIT
 status=0
 cargo test --release --workspace 2>&1 | tee "$log" || status=$?
-fem_ok=0
-if ./target/release/grainlaw table tests/fem/small_sweep.toml --out "$fem" --quiet \
-    && .venv-fem/bin/python tests/fem/check_table.py "$fem"; then
-    fem_ok=1
-    echo "test fem::check_table ... ok"
+# The downstream checks, each counted as one test: the elastic table
+# (check_table.py), the calibrated elasto-plastic law (check_plastic.py) and the
+# OpenSees materials written by the table (opensees/triaxial.py, one element).
+fem_passed=0
+fem_failed=0
+check() {
+    local name=$1
+    shift
+    if "$@"; then
+        fem_passed=$((fem_passed + 1))
+        echo "test fem::$name ... ok"
+    else
+        fem_failed=$((fem_failed + 1))
+        echo "test fem::$name ... FAILED"
+    fi
+}
+if ./target/release/grainlaw table tests/fem/small_sweep.toml --out "$fem" --quiet; then
+    check check_table .venv-fem/bin/python tests/fem/check_table.py "$fem"
+    check check_plastic .venv-fem/bin/python tests/fem/check_plastic.py "$fem"
+    check opensees_triaxial .venv-fem/bin/python "$fem/opensees/triaxial.py"
 else
-    echo "test fem::check_table ... FAILED"
+    fem_failed=3
+    echo "test fem::table ... FAILED (no table: the three downstream checks did not run)"
 fi
-awk -v ok="$fem_ok" '/^test result:/ { p += $4; f += $6 }
-    END { p += ok; f += 1 - ok; printf "%d passed, %d failed\n", p, f }' "$log"
-[ "$status" -eq 0 ] && [ "$fem_ok" -eq 1 ]
+awk -v ok="$fem_passed" -v bad="$fem_failed" '/^test result:/ { p += $4; f += $6 }
+    END { p += ok; f += bad; printf "%d passed, %d failed\n", p, f }' "$log"
+[ "$status" -eq 0 ] && [ "$fem_failed" -eq 0 ]

@@ -211,6 +211,9 @@ pub struct Calibrated {
     pub phi_range: (f64, f64),
     #[serde(skip)]
     pub law: Hardening,
+    /// η of the law at the largest plastic shear of the fitted paths.
+    #[serde(skip)]
+    pub eta_end: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -257,6 +260,27 @@ fn guess(paths: &[&ElementPath], a: f64) -> Hardening {
         d_p: dmax,
         a,
     }
+}
+
+/// Whether the q/p curves rise to a peak above their end: the largest q/p of the curve
+/// averaged over a tenth of the path (the DEM fluctuates by several per cent from row to
+/// row) lies before the last fifth and 5 % above the last fifth's mean, on most paths.
+fn has_peak(paths: &[&ElementPath]) -> bool {
+    let peaked = paths
+        .iter()
+        .filter(|path| {
+            let n = path.len();
+            let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
+            let w = (n / 10).max(1);
+            let smooth: Vec<f64> = (0..n.saturating_sub(w))
+                .map(|i| eta[i..i + w].iter().sum::<f64>() / w as f64)
+                .collect();
+            let tail = eta[4 * n / 5..].iter().sum::<f64>() / (n - 4 * n / 5) as f64;
+            let k = (0..smooth.len()).max_by(|&a, &b| smooth[a].total_cmp(&smooth[b]));
+            k.is_some_and(|k| k < 4 * n / 5 - w && smooth[k] > 1.05 * tail)
+        })
+        .count();
+    2 * peaked > paths.len()
 }
 
 /// Calibrates on the triaxial `fitted` paths (one class of states); `predicted` are
@@ -306,31 +330,57 @@ pub fn calibrate(
         .fold(0.0, f64::max);
     let mut best: Option<crate::analysis::least_squares::LeastSquares> = None;
     let mut failures = Vec::new();
-    for scale in [1.0, 0.3, 3.0] {
-        let mut start = guessed;
-        start.xi_h *= scale;
-        match least_squares(
-            &format!("Drucker–Prager ({states})"),
-            &|v| residuals(Hardening::from_vec(v, a), fitted),
-            start.to_vec(),
-        ) {
-            Ok(ls) => {
-                let h = Hardening::from_vec(&ls.params, a);
-                let valid = h.eta_cs > 0.0 && h.xi_h > 0.0 && h.xi_h < reach && h.xi_s > 0.0;
-                if !valid {
-                    failures.push(format!(
-                        "from ξ_h = {:.3e}: η_cs = {:.4}, ξ_h = {:.4e}, ξ_s = {:.4e} \
-                         (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, ξ_s > 0)",
-                        start.xi_h, h.eta_cs, h.xi_h, h.xi_s
-                    ));
-                } else if best
-                    .as_ref()
-                    .is_none_or(|b| ls.rms_residual < b.rms_residual)
-                {
-                    best = Some(ls);
-                }
+    // Curves without a peak (loose states) leave the peak amplitude and the softening
+    // scale trading off against each other: there η_p = η_cs, one parameter less.
+    // The reduced law is tried too when the curves peak, and the full one when they do
+    // not: the best valid optimum of all starts is kept.
+    let mut variants = vec![has_peak(fitted)];
+    variants.push(!variants[0]);
+    for peaked in variants {
+        let expand = |v: &[f64]| -> Vec<f64> {
+            if peaked {
+                v.to_vec()
+            } else {
+                let mut full = v.to_vec();
+                full.insert(1, v[1]);
+                full
             }
-            Err(e) => failures.push(e),
+        };
+        let reduce = |v: Vec<f64>| -> Vec<f64> {
+            let mut v = v;
+            if !peaked {
+                v.remove(1);
+            }
+            v
+        };
+        for scale in [1.0, 0.3, 3.0] {
+            let mut start = guessed;
+            start.xi_h *= scale;
+            match least_squares(
+                &format!("Drucker–Prager ({states})"),
+                &|v| residuals(Hardening::from_vec(&expand(v), a), fitted),
+                reduce(start.to_vec()),
+            ) {
+                Ok(mut ls) => {
+                    ls.params = expand(&ls.params);
+                    ls.uncertainty = expand(&ls.uncertainty);
+                    let h = Hardening::from_vec(&ls.params, a);
+                    let valid = h.eta_cs > 0.0 && h.xi_h > 0.0 && h.xi_h < reach && h.xi_s > 0.0;
+                    if !valid {
+                        failures.push(format!(
+                            "from ξ_h = {:.3e}: η_cs = {:.4}, ξ_h = {:.4e}, ξ_s = {:.4e} \
+                         (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, ξ_s > 0)",
+                            start.xi_h, h.eta_cs, h.xi_h, h.xi_s
+                        ));
+                    } else if best
+                        .as_ref()
+                        .is_none_or(|b| ls.rms_residual < b.rms_residual)
+                    {
+                        best = Some(ls);
+                    }
+                }
+                Err(e) => failures.push(e),
+            }
         }
     }
     let ls = best.ok_or_else(|| {
@@ -372,7 +422,19 @@ pub fn calibrate(
         "stress",
         "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
     )]);
+    let reached = fitted
+        .iter()
+        .map(|p| p.eps_q.last().copied().unwrap_or(0.0))
+        .fold(0.0, f64::max);
     let derived = vec![
+        par(
+            "phi_end_deg",
+            angle_deg(law.eta(reached)),
+            None,
+            "deg",
+            "friction angle of the law at the largest shear strain of the fitted paths \
+             (φ_cs is its asymptote, an extrapolation when ξ_s exceeds the paths)",
+        ),
         par(
             "phi_peak_deg",
             angle_deg(eta_peak),
@@ -436,5 +498,6 @@ pub fn calibrate(
         p_range: range(&|p| p.p.clone()),
         phi_range: range(&|p| p.e.iter().map(|e| 1.0 / (1.0 + e)).collect()),
         law,
+        eta_end: law.eta(reached),
     })
 }

@@ -56,7 +56,7 @@ fn synthetic<M: Material>(
 }
 
 /// Drucker–Prager: triaxial compressions at p = 100, 200, 400 of a law with a peak
-/// (η 0.4 → about 1.15 → 1.0) and dilatancy, no attraction, K = 3e4, G = 2e4, 400 rows
+/// (η 0.4 → 1.14 at ξ = 8e-3 → 1.0) and dilatancy, no attraction, K = 3e4, G = 2e4, 400 rows
 /// to ε_a = 0.1 (a row every 2.5e-4, so that the hardening over ξ_h = 3e-3 is resolved:
 /// with the DEM's 1e-3 it has two rows and LM stops in another minimum). The
 /// calibration runs the same integrator, so noise-free data leave only the optimiser's
@@ -67,7 +67,7 @@ fn synthetic<M: Material>(
 fn drucker_prager_recovers_its_own_parameters() {
     let truth = drucker_prager::Hardening {
         eta0: 0.4,
-        eta_p: 1.3,
+        eta_p: 1.6,
         eta_cs: 1.0,
         xi_h: 3e-3,
         xi_s: 8e-3,

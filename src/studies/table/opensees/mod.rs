@@ -7,7 +7,11 @@
 //! triaxial compression ‖s‖ = √(2/3) q and I₁ = −3p, so q = 3√(3/2) ρ p + σ_Y: a
 //! critical stress ratio η and attraction a give ρ = η/(3√(3/2)) and σ_Y = η a, and a
 //! dilatancy ratio d gives ρ̄ = d/(3√(3/2)). It hardens in σ_Y only, so the snippet is
-//! the perfectly plastic law at the critical state (η_cs, no dilatancy).
+//! the perfectly plastic law with the stress ratio the calibrated law reaches at the
+//! end of the DEM paths (η_end: the asymptote η_cs is an extrapolation when the
+//! softening is slower than the paths) and no dilatancy. A negative attraction (the
+//! critical friction growing with p) has no OpenSees counterpart: σ_Y = 0 then, and the
+//! snippet says so.
 
 use super::calibration::Calibration;
 use crate::outputs::atomically;
@@ -15,6 +19,12 @@ use serde::Serialize;
 use std::path::Path;
 
 const TRIAXIAL: &str = include_str!("triaxial.py");
+
+/// Linear hardening H = 1e-4 G: perfectly plastic, OpenSees' Newton tangent of the
+/// element under lateral load control turns singular at the limit (measured: the
+/// one-element test stopped at ε_a = 0.007–0.03); this keeps it regular and raises q/p
+/// by less than 0.2 % over the paths.
+const REGULARISATION: f64 = 1e-4;
 
 #[derive(Serialize)]
 struct Material {
@@ -56,26 +66,38 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
     let mut materials = Vec::new();
     for set in &c.drucker_prager {
         let law = set.law;
-        let (rho, sigma_y) = (law.eta_cs / s, law.eta_cs * law.a);
+        let eta = set.eta_end;
+        let (rho, sigma_y) = (eta / s, (eta * law.a).max(0.0));
+        let attraction = if law.a < 0.0 {
+            format!(
+                "# The calibrated attraction a = {:.4e} is negative (the critical friction grows\n\
+                 # with p over the fitted range): sigmaY = 0 here.\n",
+                law.a
+            )
+        } else {
+            String::new()
+        };
         let mut tcl = format!(
-            "# Drucker–Prager at the critical state, calibrated by grainlaw on the {} states\n\
-             # (η_cs = {:.6}, attraction a = {:.6e}); stresses in {units}, tension positive.\n\
+            "# Perfectly plastic Drucker–Prager, calibrated by grainlaw on the {} states\n\
+             # (q/p = {eta:.6} at the end of the DEM paths, attraction a = {:.6e});\n\
+             # stresses in {units}, tension positive.\n{attraction}\
              # nDMaterial DruckerPrager tag K G sigmaY rho rhoBar Kinf Ko delta1 delta2 H theta density\n",
-            set.states, law.eta_cs, law.a
+            set.states, law.a
         );
         let mut py = format!(
-            "# Drucker–Prager at the critical state, calibrated by grainlaw on the {} states\n\
-             # (η_cs = {:.6}, a = {:.6e}); stresses in {units}, tension positive.\n\
+            "# Perfectly plastic Drucker–Prager, calibrated by grainlaw on the {} states\n\
+             # (q/p = {eta:.6} at the end of the DEM paths, a = {:.6e}); stresses in {units},\n\
+             # tension positive.\n{attraction}\
              import openseespy.opensees as ops\n\n\n\
              def define(tag, state):\n    \"\"\"The material of one state (its probed K and G).\"\"\"\n    K, G = STATES[state]\n    \
-             ops.nDMaterial(\"DruckerPrager\", tag, K, G, {sigma_y:.9e}, {rho:.9e}, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)\n\n\n\
+             ops.nDMaterial(\"DruckerPrager\", tag, K, G, {sigma_y:.9e}, {rho:.9e}, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-4 * G, 1.0, 0.0)\n\n\n\
              STATES = {{\n",
-            set.states, law.eta_cs, law.a
+            set.states, law.a
         );
         for (tag, el) in set.elastic.iter().enumerate() {
             tcl.push_str(&format!(
-                "# {} (p0 = {:.6}, E = {:.6e}, ν = {:.4})\nnDMaterial DruckerPrager {} {:.9e} {:.9e} {sigma_y:.9e} {rho:.9e} 0.0 0.0 0.0 0.0 0.0 0.0 1.0 0.0\n",
-                el.path, el.p, el.youngs, el.poisson, tag + 1, el.bulk, el.shear
+                "# {} (p0 = {:.6}, E = {:.6e}, ν = {:.4})\nnDMaterial DruckerPrager {} {:.9e} {:.9e} {sigma_y:.9e} {rho:.9e} 0.0 0.0 0.0 0.0 0.0 {:.9e} 1.0 0.0\n",
+                el.path, el.p, el.youngs, el.poisson, tag + 1, el.bulk, el.shear, REGULARISATION * el.shear
             ));
             let state = el.path.split_once('_').map_or("", |(_, s)| s);
             py.push_str(&format!(
@@ -87,7 +109,7 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                     model: format!("drucker_prager_{}", set.states),
                     path: el.path.clone(),
                     p0: el.p,
-                    eta_cs: law.eta_cs,
+                    eta_cs: eta,
                     material: (
                         "DruckerPrager".into(),
                         1,
@@ -100,7 +122,7 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                         0.0,
                         0.0,
                         0.0,
-                        0.0,
+                        REGULARISATION * el.shear,
                         1.0,
                         0.0,
                     ),

@@ -13,9 +13,10 @@ and of ε_v against the DEM, relative to the DEM curve's largest magnitude, up t
 DEM's peak q/p and over the whole path, and the q/p it ends at.
 
 The check that fails (exit status 1): the material must carry, at the end of the path,
-the critical stress ratio η_cs it was given (within --tolerance): that is what the
-perfectly plastic OpenSees DruckerPrager is, so a wrong translation of the calibrated
-parameters into OpenSees' (ρ, σ_Y, ρ̄) shows here. The errors against the DEM are
+the stress ratio it was given (`eta_cs` in materials.json: the calibrated law's q/p at
+the end of the DEM paths; within --tolerance): that is what the perfectly plastic
+OpenSees DruckerPrager is, so a wrong translation of the calibrated parameters into
+OpenSees' (ρ, σ_Y, ρ̄) shows here. The errors against the DEM are
 reported, not asserted: OpenSees' DruckerPrager hardens in σ_Y only (no frictional
 hardening or softening), so it misses a dense sample's peak by (η_peak − η_cs)/η_peak.
 """
@@ -49,7 +50,7 @@ def replay(material, p0, strains):
     ops.system("FullGeneral")
     ops.numberer("Plain")
     ops.constraints("Transformation")
-    ops.test("NormDispIncr", 1e-12, 50)
+    ops.test("NormDispIncr", 1e-10, 50)
     ops.algorithm("Newton")
     ops.integrator("LoadControl", 0.1)
     ops.analysis("Static")
@@ -62,9 +63,16 @@ def replay(material, p0, strains):
     out = []
     done = 0.0
     for target in strains[1:]:
-        ops.integrator("DisplacementControl", 5, 3, -(target - done))
-        if ops.analyze(1) != 0:
-            raise SystemExit(f"OpenSees: the axial step to ε_a = {target:.4g} did not converge")
+        # Four steps per DEM row; at the perfectly plastic limit the Newton tangent is
+        # nearly singular, so a failed step is retried in ten smaller ones with the
+        # Krylov–Newton update.
+        ops.integrator("DisplacementControl", 5, 3, -(target - done) / 4)
+        if ops.analyze(4) != 0:
+            ops.algorithm("KrylovNewton")
+            ops.integrator("DisplacementControl", 5, 3, -(target + ops.nodeDisp(5, 3)) / 10)
+            if ops.analyze(10) != 0:
+                raise SystemExit(f"OpenSees: the axial step to ε_a = {target:.4g} did not converge")
+            ops.algorithm("Newton")
         done = target
         s = ops.eleResponse(1, "stresses")[:6]
         sa, sr = -s[2], -0.5 * (s[0] + s[1])
