@@ -246,6 +246,26 @@ fn an_unwritable_out_fails_before_the_run_naming_the_path() {
 
 // ---- case 10 ----------------------------------------------------------------------
 
+/// `collide --radius 0` used to say "invalid damping" (the overdamped check ran on a
+/// zero mass first); it names the radius now, for each way of giving the law.
+#[test]
+fn collide_with_a_zero_radius_names_the_radius() {
+    for law in [
+        &["--stiffness", "1e5"][..],
+        &["--contact-time", "1e-3", "--restitution", "0.5"][..],
+        &["--normal", "hertz", "--youngs", "1e7"][..],
+    ] {
+        let (code, err) = outcome(
+            Command::new(env!("CARGO_BIN_EXE_grainlaw"))
+                .arg("collide")
+                .args(law)
+                .args(["--radius", "0"]),
+        );
+        assert_eq!(code, Some(BAD_INPUT), "{law:?}: {err}");
+        assert!(err.contains("invalid radius: 0") && err.contains("> 0"), "{law:?}: {err}");
+    }
+}
+
 /// A stage that crushes the cell (oedometric strain 100) used to say "cell too small …
 /// use more particles" and leave the stage out of the summary. The message now names
 /// the stage and its strain, exits with the numerical-failure code, and the summary
