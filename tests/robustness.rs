@@ -262,7 +262,10 @@ fn collide_with_a_zero_radius_names_the_radius() {
                 .args(["--radius", "0"]),
         );
         assert_eq!(code, Some(BAD_INPUT), "{law:?}: {err}");
-        assert!(err.contains("invalid radius: 0") && err.contains("> 0"), "{law:?}: {err}");
+        assert!(
+            err.contains("invalid radius: 0") && err.contains("> 0"),
+            "{law:?}: {err}"
+        );
     }
 }
 
@@ -567,4 +570,66 @@ fn a_non_finite_velocity_stops_the_engine_naming_the_particle() {
     assert!(err.contains("at step 5"), "stopped at the very step: {err}");
     assert!(err.contains(&format!("particle id {id} ")), "{err}");
     assert!(err.contains("time step too large"), "{err}");
+}
+
+// ---- case 2 -----------------------------------------------------------------------
+
+/// A custom stage holding σ_xx = σ_yy = σ_zz = −100 while shearing at L_xy = 1e-3/t_c
+/// (I ≈ 1e-2, far from quasi-static) used to drift to −634/−538/−514 with only the
+/// inertial-number warning. Each stress-controlled component's tracking error (the
+/// largest |σ − σ*|/max(|σ*|, p) after the first tenth of the stage) is now in the
+/// summary, with a warning above 1 %; sheared 20× slower the servo holds within it.
+#[test]
+fn a_missed_stress_target_is_reported_and_warned() {
+    let scene = |rate: f64, strain: f64| {
+        format!(
+            r#"
+seed = 5
+[particles]
+count = 300
+[preparation]
+pressure = 100.0
+[[stage]]
+path = "custom"
+rate = {rate}
+strain = {strain}
+control.xx = {{ stress = -100.0 }}
+control.yy = {{ stress = -100.0 }}
+control.zz = {{ stress = -100.0 }}
+control.xy = {{ rate = {rate} }}
+[output]
+plot = false
+parquet = false
+netcdf = false
+"#
+        )
+    };
+    let tracking = |name: &str, rate: f64, strain: f64| {
+        let (dir, mut cmd) = run_into(name, &scene(rate, strain), None);
+        let (code, err) = outcome(&mut cmd);
+        assert_eq!(code, Some(0), "{err}");
+        let s = summary(&dir.join("out"));
+        let e = s["stages"][1]["stress_tracking_error"].clone();
+        let warned = s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("missed its target"));
+        std::fs::remove_dir_all(&dir).unwrap();
+        let worst = ["xx", "yy", "zz"]
+            .iter()
+            .map(|c| e[*c].as_f64().expect("each held component is reported"))
+            .fold(0.0, f64::max);
+        (worst, warned)
+    };
+    let (fast, warned) = tracking("track_fast", 1e-3, 0.05);
+    assert!(
+        fast > 0.1 && warned,
+        "fast shear misses by {fast}, warned {warned}"
+    );
+    let (slow, warned) = tracking("track_slow", 5e-5, 0.01);
+    assert!(
+        slow < 0.01 && !warned,
+        "slow shear holds within 1 %: {slow}"
+    );
 }

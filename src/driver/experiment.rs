@@ -4,12 +4,13 @@
 use super::control::{log_strain, stage_control, Ctl, Servo, SLOTS};
 use crate::scene::generate::random_packing;
 use crate::scene::{Condition, Scene, Stage};
-use grainlaw_cg::invariants::{deviatoric_magnitude, mean_stress, sym};
+use grainlaw_cg::invariants::{deviatoric_magnitude, mean_stress, sym, COMPONENTS};
 use grainlaw_cg::Tensors;
 use grainlaw_rve::packing::Packing;
 use grainlaw_rve::{Options, Rve, TimeStepPolicy};
 use nalgebra::Matrix3;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -40,7 +41,14 @@ pub struct StageReport {
     pub steps: u64,
     pub end: String,
     pub max_inertial_number: f64,
+    /// Per stress-controlled component (xx … xy): the largest |σ − σ*| over the
+    /// stage's rows after its first tenth, relative to max(|σ*|, p).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub stress_tracking_error: BTreeMap<String, f64>,
 }
+
+/// A stress target missed by more than this (relative) is warned about.
+pub const STRESS_TRACKING_TOLERANCE: f64 = 1e-2;
 
 /// The end of a preparation that reached static equilibrium; any other end says what
 /// stopped it instead (step cap, interrupted, not jammed).
@@ -54,6 +62,7 @@ impl StageReport {
             steps,
             end: format!("failed: {error}"),
             max_inertial_number: f64::NAN,
+            stress_tracking_error: BTreeMap::new(),
         }
     }
 
@@ -355,6 +364,7 @@ impl Experiment {
             steps,
             end,
             max_inertial_number: 0.0,
+            stress_tracking_error: BTreeMap::new(),
         });
         self.record(0)
     }
@@ -498,6 +508,7 @@ impl Experiment {
         let mut reversals = 0u32;
         let mut steps = 0u64;
         let mut max_inertial: f64 = 0.0;
+        let mut tracking = [0.0f64; 6];
         let mut slots = control.slots;
         let end = loop {
             self.advance(&slots, &mut servo)?;
@@ -562,6 +573,17 @@ impl Experiment {
                 self.record(index + 1)?;
                 let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
                 max_inertial = max_inertial.max(i);
+                // After the servo's start-up (the first tenth of the stage).
+                if expected.is_none_or(|n| steps as f64 >= 0.1 * n) {
+                    let sigma = self.stress();
+                    let p = mean_stress(&sigma).abs();
+                    for (k, slot) in slots.iter().enumerate() {
+                        if let Ctl::Stress(target) = *slot {
+                            let miss = (sigma[SLOTS[k]] - target).abs();
+                            tracking[k] = tracking[k].max(miss / target.abs().max(p));
+                        }
+                    }
+                }
                 let fraction = expected.map(|n| (steps as f64 / n).min(1.0));
                 progress(&label, fraction, drive_strain);
             }
@@ -575,11 +597,29 @@ impl Experiment {
                  not quasi-static (lower the stage's rate)"
             ));
         }
+        let stress_tracking_error: BTreeMap<String, f64> = slots
+            .iter()
+            .zip(COMPONENTS)
+            .zip(tracking)
+            .filter(|((slot, _), _)| matches!(slot, Ctl::Stress(_)))
+            .map(|((_, name), e)| (name.to_string(), e))
+            .collect();
+        for (name, e) in &stress_tracking_error {
+            if *e > STRESS_TRACKING_TOLERANCE {
+                self.warnings.push(format!(
+                    "{label}: stress_{name} missed its target by up to {:.1} % (> {:.0} %): \
+                     the servo cannot hold it at this rate (lower the stage's rate)",
+                    100.0 * e,
+                    100.0 * STRESS_TRACKING_TOLERANCE
+                ));
+            }
+        }
         self.stages.push(StageReport {
             name: label,
             steps,
             end: end.to_string(),
             max_inertial_number: max_inertial,
+            stress_tracking_error,
         });
         Ok(())
     }
