@@ -10,8 +10,8 @@ prediction in the `drucker_prager_*` columns).
 
 The law (README, "Calibrated elasto-plastic laws"), as a return-mapping material point
 in 3D (stress tension positive as in the tables; p = −tr σ/3, q = √(3/2) |s|):
-f = q − η(ξ)(p + a), η(ξ) = η_cs + (η_p − η_cs) e^(−ξ/ξ_s) − (η_p − η_0) e^(−ξ/ξ_h);
-flow Δε^p = Δλ [(3/2) s/q + (d(ξ)/3) 1], d(ξ) = d_p e^(−ξ/ξ_s) − (d_p − d_0) e^(−ξ/ξ_h),
+f = q − η(ξ)(p + a), η(ξ) = η_cs + (η_p − η_cs) e^(−r_s ξ) − (η_p − η_0) e^(−ξ/ξ_h);
+flow Δε^p = Δλ [(3/2) s/q + (d(ξ)/3) 1], d(ξ) = d_p e^(−r_s ξ) − (d_p − d_0) e^(−ξ/ξ_h),
 ξ += Δλ; isotropic
 elasticity with the state's probed K and G. Backward Euler: one scalar equation in Δλ
 (bracketed secant), radial return in the deviatoric plane.
@@ -79,10 +79,10 @@ class Law:
     def __init__(self, params):
         v = {p["symbol"]: p["value"] for p in params}
         self.eta0, self.eta_p, self.eta_cs = v["eta0"], v["eta_p"], v["eta_cs"]
-        self.xi_h, self.xi_s, self.d0, self.d_p, self.a = v["xi_h"], v["xi_s"], v["d0"], v["d_p"], v["a"]
+        self.xi_h, self.r_s, self.d0, self.d_p, self.a = v["xi_h"], v["r_s"], v["d0"], v["d_p"], v["a"]
 
     def _decays(self, xi):
-        return math.exp(-xi / abs(self.xi_h)), math.exp(-xi / abs(self.xi_s))
+        return math.exp(-xi / abs(self.xi_h)), math.exp(-xi * self.r_s)
 
     def eta(self, xi):
         h, s = self._decays(xi)

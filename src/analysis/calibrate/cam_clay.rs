@@ -200,12 +200,12 @@ fn residuals(law: CamClay, paths: &[&ElementPath]) -> Vec<f64> {
         let (se, sv) = (scale(&eta), scale(&path.eps_v));
         match simulate(law.point(path.e[0], path.p[0], path.q[0]), path) {
             Ok(pr) => {
-                for i in 1..n {
-                    r.push((pr.q[i] / pr.p[i] - eta[i]) / se);
+                for (i, eta_i) in eta.iter().enumerate().skip(1) {
+                    r.push((pr.q[i] / pr.p[i] - eta_i) / se);
                     r.push((pr.eps_v[i] - path.eps_v[i]) / sv);
                 }
             }
-            Err(_) => r.extend(std::iter::repeat(f64::INFINITY).take(2 * (n - 1))),
+            Err(_) => r.extend(std::iter::repeat_n(f64::INFINITY, 2 * (n - 1))),
         }
     }
     r

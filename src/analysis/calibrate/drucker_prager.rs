@@ -6,10 +6,10 @@
 //! - yield: f = |q| − η(ξ) (p + a), a = c cot φ the attraction (c the cohesion);
 //! - hardening–softening in the accumulated plastic shear strain ξ = Σ|Δε_q^p|, a
 //!   difference of two exponentials (a fast hardening over ξ_h, a slow softening over ξ_s):
-//!   η(ξ) = η_cs + (η_p − η_cs) e^(−ξ/ξ_s) − (η_p − η_0) e^(−ξ/ξ_h),
+//!   η(ξ) = η_cs + (η_p − η_cs) e^(−r_s ξ) − (η_p − η_0) e^(−ξ/ξ_h) (r_s = 1/ξ_s),
 //!   from the initial yield η_0 through a peak near η_p to the critical η_cs;
 //! - non-associated flow with the same two scales: Δε_v^p = −d(ξ) |Δε_q^p|,
-//!   d(ξ) = d_p e^(−ξ/ξ_s) − (d_p − d_0) e^(−ξ/ξ_h) (positive d dilates; d → 0 at the
+//!   d(ξ) = d_p e^(−r_s ξ) − (d_p − d_0) e^(−ξ/ξ_h) (positive d dilates; d → 0 at the
 //!   critical state, the largest dilation near the peak stress ratio as Rowe's
 //!   stress–dilatancy has it).
 //!
@@ -29,7 +29,8 @@ pub struct Hardening {
     pub eta_p: f64,
     pub eta_cs: f64,
     pub xi_h: f64,
-    pub xi_s: f64,
+    /// Softening rate r_s = 1/ξ_s (0: no softening; a rate so that LM may reach it).
+    pub r_s: f64,
     pub d0: f64,
     pub d_p: f64,
     /// Attraction a = c cot φ (stress).
@@ -37,13 +38,13 @@ pub struct Hardening {
 }
 
 impl Hardening {
-    pub const NAMES: [&'static str; 7] = ["eta0", "eta_p", "eta_cs", "xi_h", "xi_s", "d0", "d_p"];
+    pub const NAMES: [&'static str; 7] = ["eta0", "eta_p", "eta_cs", "xi_h", "r_s", "d0", "d_p"];
     const MEANINGS: [&'static str; 7] = [
         "q/p at first yield (ξ = 0)",
         "amplitude of the peak of η(ξ) (the peak itself: phi_peak_deg)",
         "critical q/p (ξ → ∞)",
         "plastic shear strain scale of the hardening",
-        "plastic shear strain scale of the softening and of the fading dilatancy",
+        "softening rate 1/ξ_s of η and of the fading dilatancy (0: none)",
         "dilatancy −dε_v^p/dε_q^p at first yield (positive: dilation)",
         "amplitude of the dilatancy near the peak",
     ];
@@ -51,7 +52,7 @@ impl Hardening {
     fn decays(&self, xi: f64) -> (f64, f64) {
         (
             (-xi / self.xi_h.abs().max(1e-12)).exp(),
-            (-xi / self.xi_s.abs().max(1e-12)).exp(),
+            (-xi * self.r_s).exp(),
         )
     }
 
@@ -71,7 +72,7 @@ impl Hardening {
             eta_p: v[1],
             eta_cs: v[2],
             xi_h: v[3],
-            xi_s: v[4],
+            r_s: v[4],
             d0: v[5],
             d_p: v[6],
             a,
@@ -84,16 +85,17 @@ impl Hardening {
             self.eta_p,
             self.eta_cs,
             self.xi_h,
-            self.xi_s,
+            self.r_s,
             self.d0,
             self.d_p,
         ]
     }
 
-    /// The largest η and d over ξ ∈ [0, 10 max(ξ_h, ξ_s)] (sampled finely: both are
-    /// smooth with one extremum).
+    /// The largest η and d over ξ ∈ [0, 10 max(ξ_h, ξ_s)], at most 1 (sampled finely:
+    /// both are smooth with one extremum).
     pub fn peaks(&self) -> (f64, f64) {
-        let end = 10.0 * self.xi_h.abs().max(self.xi_s.abs());
+        let soft = if self.r_s > 0.0 { 10.0 / self.r_s } else { 1.0 };
+        let end = (10.0 * self.xi_h.abs()).max(soft.min(1.0));
         (0..=20000)
             .map(|i| end * i as f64 / 20000.0)
             .fold((f64::NEG_INFINITY, f64::NEG_INFINITY), |(e, d), x| {
@@ -183,13 +185,13 @@ fn residuals(law: Hardening, paths: &[&ElementPath]) -> Vec<f64> {
         let (se, sv) = (scale(&eta), scale(&path.eps_v));
         match pred {
             Ok(pr) => {
-                for i in 1..n {
-                    r.push((pr.q[i] / pr.p[i] - eta[i]) / se);
+                for (i, eta_i) in eta.iter().enumerate().skip(1) {
+                    r.push((pr.q[i] / pr.p[i] - eta_i) / se);
                     r.push((pr.eps_v[i] - path.eps_v[i]) / sv);
                 }
             }
             // A start the law cannot follow is infinitely bad: LM steps back.
-            Err(_) => r.extend(std::iter::repeat(f64::INFINITY).take(2 * (n - 1))),
+            Err(_) => r.extend(std::iter::repeat_n(f64::INFINITY, 2 * (n - 1))),
         }
     }
     r
@@ -255,7 +257,7 @@ fn guess(paths: &[&ElementPath], a: f64) -> Hardening {
         eta_p: eta_peak,
         eta_cs,
         xi_h: (q_peak_strain / m / 3.0).clamp(5e-4, 2e-2),
-        xi_s: 0.05,
+        r_s: 20.0,
         d0: 0.0,
         d_p: dmax,
         a,
@@ -322,7 +324,7 @@ pub fn calibrate(
     let a = envelope.params[0] / envelope.params[1];
     // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
     // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
-    // shear strain, ξ_s > 0) kept.
+    // shear strain, r_s ≥ 0) kept.
     let guessed = guess(fitted, a);
     let reach = fitted
         .iter()
@@ -337,21 +339,32 @@ pub fn calibrate(
     let mut variants = vec![has_peak(fitted)];
     variants.push(!variants[0]);
     for peaked in variants {
+        // LM runs on t with r_s = t² and on ±ξ_h: the bounds r_s ≥ 0 (a curve still
+        // rising at its end has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
         let expand = |v: &[f64]| -> Vec<f64> {
-            if peaked {
-                v.to_vec()
-            } else {
-                let mut full = v.to_vec();
+            let mut full = v.to_vec();
+            if !peaked {
                 full.insert(1, v[1]);
-                full
             }
+            full[3] = full[3].abs();
+            full[4] *= full[4];
+            full
         };
         let reduce = |v: Vec<f64>| -> Vec<f64> {
             let mut v = v;
+            v[4] = v[4].max(0.0).sqrt();
             if !peaked {
                 v.remove(1);
             }
             v
+        };
+        let expand_uncertainty = |v: &[f64], t: f64| -> Vec<f64> {
+            let mut full = v.to_vec();
+            if !peaked {
+                full.insert(1, v[1]);
+            }
+            full[4] *= 2.0 * t.abs();
+            full
         };
         for scale in [1.0, 0.3, 3.0] {
             let mut start = guessed;
@@ -362,15 +375,16 @@ pub fn calibrate(
                 reduce(start.to_vec()),
             ) {
                 Ok(mut ls) => {
+                    let t = ls.params[if peaked { 4 } else { 3 }];
+                    ls.uncertainty = expand_uncertainty(&ls.uncertainty, t);
                     ls.params = expand(&ls.params);
-                    ls.uncertainty = expand(&ls.uncertainty);
                     let h = Hardening::from_vec(&ls.params, a);
-                    let valid = h.eta_cs > 0.0 && h.xi_h > 0.0 && h.xi_h < reach && h.xi_s > 0.0;
+                    let valid = h.eta_cs > 0.0 && h.xi_h > 0.0 && h.xi_h < reach && h.r_s >= 0.0;
                     if !valid {
                         failures.push(format!(
-                            "from ξ_h = {:.3e}: η_cs = {:.4}, ξ_h = {:.4e}, ξ_s = {:.4e} \
-                         (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, ξ_s > 0)",
-                            start.xi_h, h.eta_cs, h.xi_h, h.xi_s
+                            "from ξ_h = {:.3e}: η_cs = {:.4}, ξ_h = {:.4e}, r_s = {:.4e} \
+                         (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, r_s ≥ 0)",
+                            start.xi_h, h.eta_cs, h.xi_h, h.r_s
                         ));
                     } else if best
                         .as_ref()
@@ -433,7 +447,7 @@ pub fn calibrate(
             None,
             "deg",
             "friction angle of the law at the largest shear strain of the fitted paths \
-             (φ_cs is its asymptote, an extrapolation when ξ_s exceeds the paths)",
+             (φ_cs is its asymptote, an extrapolation when 1/r_s exceeds the paths)",
         ),
         par(
             "phi_peak_deg",

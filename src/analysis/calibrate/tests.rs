@@ -61,7 +61,7 @@ fn synthetic<M: Material>(
 /// with the DEM's 1e-3 it has two rows and LM stops in another minimum). The
 /// calibration runs the same integrator, so noise-free data leave only the optimiser's
 /// tolerance and the attraction a read off the critical envelope (the last fifth of the
-/// paths sits within 1e-5 of η_cs at ξ_s = 8e-3): every parameter within 1e-3 relative
+/// paths sits within 1e-3 of η_cs at r_s = 125 (ξ_s = 8e-3), the same at every pressure): every parameter within 1e-3 relative
 /// (absolute 1e-2 stress units for a), the fit residual below 1e-4.
 #[test]
 fn drucker_prager_recovers_its_own_parameters() {
@@ -70,7 +70,7 @@ fn drucker_prager_recovers_its_own_parameters() {
         eta_p: 1.6,
         eta_cs: 1.0,
         xi_h: 3e-3,
-        xi_s: 8e-3,
+        r_s: 125.0,
         d0: -0.1,
         d_p: 0.6,
         a: 0.0,
@@ -97,7 +97,7 @@ fn drucker_prager_recovers_its_own_parameters() {
         ("eta_p", got.eta_p, truth.eta_p),
         ("eta_cs", got.eta_cs, truth.eta_cs),
         ("xi_h", got.xi_h, truth.xi_h),
-        ("xi_s", got.xi_s, truth.xi_s),
+        ("r_s", got.r_s, truth.r_s),
         ("d0", got.d0, truth.d0),
         ("d_p", got.d_p, truth.d_p),
     ] {

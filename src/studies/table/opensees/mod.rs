@@ -33,22 +33,7 @@ struct Material {
     p0: f64,
     eta_cs: f64,
     /// `ops.nDMaterial(*material)`.
-    material: (
-        String,
-        u32,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-        f64,
-    ),
+    material: Vec<serde_json::Value>,
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
@@ -110,8 +95,8 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                     path: el.path.clone(),
                     p0: el.p,
                     eta_cs: eta,
-                    material: (
-                        "DruckerPrager".into(),
+                    material: serde_json::json!([
+                        "DruckerPrager",
                         1,
                         el.bulk,
                         el.shear,
@@ -124,8 +109,11 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                         0.0,
                         REGULARISATION * el.shear,
                         1.0,
-                        0.0,
-                    ),
+                        0.0
+                    ])
+                    .as_array()
+                    .cloned()
+                    .unwrap_or_default(),
                 });
             }
         }
