@@ -57,7 +57,10 @@ fn hysteretic_restitution_overlap_and_duration() {
     let errors = |fraction: f64| {
         let r = collide("hys", HYSTERETIC, &format!("--dt-fraction {fraction}"));
         let e = r.analytic.restitution.unwrap();
-        assert!((e - 0.5f64.sqrt()).abs() < 1e-15, "closed form e = sqrt(k1/k2)");
+        assert!(
+            (e - 0.5f64.sqrt()).abs() < 1e-15,
+            "closed form e = sqrt(k1/k2)"
+        );
         [
             rel(r.measured.restitution, r.analytic.restitution),
             rel(r.measured.max_overlap, r.analytic.max_overlap),
@@ -66,7 +69,10 @@ fn hysteretic_restitution_overlap_and_duration() {
     };
     let coarse = errors(50.0);
     let fine = errors(200.0);
-    for (k, what) in ["restitution", "max overlap", "duration"].iter().enumerate() {
+    for (k, what) in ["restitution", "max overlap", "duration"]
+        .iter()
+        .enumerate()
+    {
         assert!(coarse[k] < 5e-4, "{what} at t_c/50: {:e}", coarse[k]);
         assert!(fine[k] < 5e-5, "{what} at t_c/200: {:e}", fine[k]);
     }
@@ -130,8 +136,16 @@ netcdf = false
     assert!(one.rows.len() > 10, "rows were written");
     for row in &one.rows {
         let s = row.tensors.stress;
-        assert!(s.iter().all(|x| x.is_finite()), "finite stress at step {}", row.step);
-        assert!(row.tensors.p > 0.0, "the packing carries load at step {}", row.step);
+        assert!(
+            s.iter().all(|x| x.is_finite()),
+            "finite stress at step {}",
+            row.step
+        );
+        assert!(
+            row.tensors.p > 0.0,
+            "the packing carries load at step {}",
+            row.step
+        );
     }
     assert!(!series_one.contains("NaN") && !series_one.contains("inf"));
     assert_eq!(series_one, series_two, "1 and 2 threads differ");

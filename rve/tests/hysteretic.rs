@@ -103,7 +103,10 @@ fn spheres_stick_above_the_adhesion_threshold() {
     let (above, cf) = run(&spec(k2, 1.1 * critical, None), 1.0, 200.0);
     assert_eq!(cf.restitution, Some(0.0), "the closed form says it sticks");
     let err = above.expect_err("the pair sticks");
-    assert!(err.contains("did not separate") && err.contains("sticking"), "{err}");
+    assert!(
+        err.contains("did not separate") && err.contains("sticking"),
+        "{err}"
+    );
 }
 
 /// k2 grows with δ_max (φ_f = 0.05 of the effective diameter 2R* = 0.5, δ* = 2 φ_f R*
