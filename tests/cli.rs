@@ -38,7 +38,7 @@ fn run_command(name: &str, text: &str) -> (std::path::PathBuf, Command) {
 }
 
 /// `collide --json` prints one object `{"measured": {...}, "analytic": {...}}` with the
-/// documented keys; the canonical linear case (contact_laws.md) reads back its t_c.
+/// documented keys; the canonical linear case (MercuryDPM's t_c, e parameterisation) reads back its t_c.
 #[test]
 fn collide_json_has_measured_and_analytic_objects() {
     let out = grainlaw(&[

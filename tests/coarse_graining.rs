@@ -58,7 +58,7 @@ fn simple_cubic(n: usize, a: f64, delta: f64, k: f64) -> Snapshot {
     s
 }
 
-/// contact_laws.md: a = 0.5, δ = 0.01, k = 1e5 → p = kδ/L² = 1020.30, φ = 0.539626,
+/// Closed forms of the cubic lattice: a = 0.5, δ = 0.01, k = 1e5 → p = kδ/L² = 1020.30, φ = 0.539626,
 /// F_xx = 2φ, tr F = 6φ (each sphere has 6 contacts, two per axis). The closed forms
 /// hold to round-off, so the tolerance is 1e-9 relative; the quoted 6-digit values are
 /// checked to their last digit.

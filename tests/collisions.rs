@@ -1,5 +1,6 @@
 //! Two-sphere collisions through the full engine against closed forms
-//! (`shared/reference/contact_laws.md`). Each test names its formula and tolerance.
+//! (Luding's lecture; MercuryDPM's and LAMMPS' documentation). Each test names its formula
+//! and tolerance.
 
 use clap::Parser;
 use grainlaw::cli::collide::{run, CollideArgs, CollideReport};
@@ -220,7 +221,7 @@ fn bad_collision_input_is_refused_with_the_field_name() {
 
 /// The scene's parameterisation by stiffness and restitution: the per-mass dashpot
 /// gives exactly e for the reference pair (closed form of the damped oscillator,
-/// contact_laws.md: e = exp(−η0 π/ω)), to round-off.
+/// the damped oscillator: e = exp(−η0 π/ω)), to round-off.
 #[test]
 fn stiffness_and_restitution_give_the_restitution_of_the_reference_pair() {
     use grainlaw_rve::contact::LinearSpringDashpot;

@@ -186,9 +186,9 @@ fn servo_reaches_a_stress_step_without_overshoot() {
 }
 
 /// Frictionless packing just above jamming (p d/k = 1e-4): the corrected coordination
-/// is between 5.8 and 6.3 (isostatic 6, contact_laws.md, Göncü et al. 2010), and p
+/// is between 5.8 and 6.3 (isostatic 6, Göncü, Durán & Luding 2010), and p
 /// grows with φ. Oedometric compression of the same state gives the same p(φ) and
-/// C*(φ) within 5 % (Kumar et al.; contact_laws.md). Near jamming p depends on the
+/// C*(φ) within 5 % (Kumar et al. 2014). Near jamming p depends on the
 /// strain rate by several per cent even at I ≈ 4e-4 (measured: 8 % between two rates
 /// a factor 3 apart), so both paths are compared in static equilibrium: four steps of
 /// volumetric strain 0.002 each followed by a relaxation at fixed cell, N = 1000; the

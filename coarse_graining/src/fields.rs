@@ -83,7 +83,7 @@ impl Kernel {
         match *self {
             Kernel::Gauss { width } => {
                 let c = 3.0 * width;
-                // Mass of the full Gaussian inside radius c (contact_laws.md).
+                // Mass of the full Gaussian inside radius c (Weinhart et al. 2012).
                 let x = c / (std::f64::consts::SQRT_2 * width);
                 let inside = libm::erf(x) - (2.0 / PI).sqrt() * (c / width) * (-x * x).exp();
                 Sampler {

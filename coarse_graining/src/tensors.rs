@@ -1,6 +1,6 @@
 //! Global (cell-averaged) tensors and scalars of one snapshot.
 //!
-//! Definitions (DESIGN.md; contact_laws.md "Stress, fabric, kernels"):
+//! Definitions (Luding 2004, 2008; Weinhart et al. 2012):
 //! - stress `σ = −(1/V) [Σ_p m_p v'_p ⊗ v'_p + Σ_c l_c ⊗ f_c]`, `l_c` from j to i,
 //!   `f_c` the force on i; the contact sum is kept whole (not symmetrised) so that its
 //!   antisymmetric part can be reported, and the reported `stress` is the symmetric part;

@@ -10,7 +10,7 @@ use serde::Serialize;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Model {
-    /// Isotropic pressure near jamming (contact_laws.md, Göncü et al. 2010):
+    /// Isotropic pressure near jamming (Göncü, Durán & Luding 2010):
     /// `p = p0 ε (1 − γ ε)` with `ε = ln(φ/φ_c)` the volumetric strain from jamming.
     /// Params: p0, phi_c, gamma.
     JammingPressure,

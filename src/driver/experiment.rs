@@ -200,7 +200,7 @@ impl Experiment {
     }
 
     /// The affine modulus `k φ C / (6π r)` of the current contact network
-    /// (contact_laws.md), with C at least 4 (a loose gas would give none).
+    /// (Göncü, Durán & Luding 2010), with C at least 4 (a loose gas would give none).
     fn affine_modulus(&self) -> f64 {
         let k = self.sys.stiffness_scale();
         let phi = self.sys.volume_fraction();
