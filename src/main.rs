@@ -30,6 +30,9 @@ enum Command {
     /// along paths in parallel; writes table.csv, paths/*.csv, table.nc, params.json and
     /// report.png in DIR.
     Table(grainlaw::cli::table::TableArgs),
+    /// Contact-law variants of one base scene over several seeds, in parallel; writes
+    /// compare.csv, curves/*.csv, curves.nc, compare.png and summary.json in DIR.
+    Compare(grainlaw::cli::compare::CompareArgs),
 }
 
 /// Standard output that tolerates a closed pipe (`grainlaw fit … | head`): the
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Command::Cg(args) => grainlaw::cli::cg::run(&args),
         Command::Run(args) => grainlaw::cli::run::run(&args),
         Command::Table(args) => grainlaw::cli::table::run(&args),
+        Command::Compare(args) => grainlaw::cli::compare::run(&args),
         Command::Fit(args) => grainlaw::cli::fit::run(&args).map(|json| out(&format!("{json}\n"))),
     };
     match result {

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod cg;
 pub mod collide;
+pub mod compare;
 pub mod failure;
 pub mod fit;
 pub mod outdir;

@@ -42,6 +42,10 @@ impl Table {
         self.columns.push(Column::new(name.into(), values));
     }
 
+    pub fn push_str(&mut self, name: &str, values: Vec<String>) {
+        self.columns.push(Column::new(name.into(), values));
+    }
+
     pub fn frame(&self) -> Result<DataFrame, String> {
         let height = self.columns.first().map_or(0, |c| c.len());
         DataFrame::new(height, self.columns.clone()).map_err(|e| e.to_string())

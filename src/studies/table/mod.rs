@@ -21,9 +21,10 @@ mod report;
 mod runner;
 mod sweep;
 
-pub use analysis::{analyse, Analysis, PathSummary};
+pub use analysis::{analyse, curves, Analysis, Curves, PathSummary};
+pub(crate) use netcdf::interpolate;
 pub use runner::{run_sweep, StateResult};
-pub use sweep::{StateSpec, Sweep, SweepScene};
+pub use sweep::{path_name, StateSpec, Sweep, SweepScene};
 
 use crate::outputs::{atomically, series, Table};
 use serde::Serialize;

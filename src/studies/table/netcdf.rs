@@ -82,7 +82,7 @@ pub fn write_netcdf(
 }
 
 /// Linear interpolation in a table whose x grows (NaN outside it).
-fn interpolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+pub(crate) fn interpolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     match xs.windows(2).position(|w| w[0] <= x && x <= w[1]) {
         Some(i) => {
             let (x0, x1) = (xs[i], xs[i + 1]);
