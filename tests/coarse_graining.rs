@@ -1,16 +1,24 @@
 //! Coarse graining: the simple cubic lattice in closed form, identities on a random
-//! polydisperse packing, frame invariance, and LAMMPS' own virial on LAMMPS' dumps.
+//! polydisperse packing, frame invariance, LAMMPS' own virial on LAMMPS' dumps, and the
+//! rattler rule on engine and LAMMPS packings.
 
+use grainlaw::driver::experiment::Experiment;
+use grainlaw::scene::Scene;
 use grainlaw_cg::fields::{Fields, Kernel, FIELD_NAMES};
 use grainlaw_cg::invariants::six;
 use grainlaw_cg::lammps::{self, DumpFormat};
-use grainlaw_cg::tensors::{corrected_coordination, sphere_volume};
-use grainlaw_cg::{Contact, Snapshot, Tensors};
+use grainlaw_cg::rattlers::{
+    corrected_coordination, MIN_CONTACTS_FRICTIONAL, MIN_CONTACTS_FRICTIONLESS,
+};
+use grainlaw_cg::tensors::sphere_volume;
+use grainlaw_cg::{Contact, RattlerRule, Snapshot, Tensors};
 use grainlaw_rve::contact::MeanPair;
 use grainlaw_rve::packing::Packing;
 use grainlaw_rve::Options;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
@@ -103,7 +111,8 @@ fn normal_force_anisotropy_of_an_anisotropic_lattice() {
 }
 
 /// Rattlers are removed iteratively: a chain hanging on a rigid core loses every
-/// link, because removing the end lowers its neighbour below four contacts.
+/// link, because removing the end lowers its neighbour below four contacts (the
+/// frictionless rule; both rules on a richer graph: `grainlaw_cg::rattlers` tests).
 #[test]
 fn rattlers_are_removed_iteratively() {
     // A complete graph K6 (5 contacts each) and a chain 6–7–8 attached to node 0.
@@ -129,7 +138,7 @@ fn rattlers_are_removed_iteratively() {
     link(0, 6);
     link(6, 7);
     link(7, 8);
-    let (z, rattlers) = corrected_coordination(&s);
+    let (z, rattlers) = corrected_coordination(&s, MIN_CONTACTS_FRICTIONLESS);
     assert_eq!(rattlers, 3);
     assert_eq!(z, 5.0);
 }
@@ -443,4 +452,157 @@ fn dump_errors_name_the_file_and_line() {
     assert_eq!(err.line, 9);
     assert!(err.to_string().contains("`mass`"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The coordination of the load-bearing particles counted in one pass: the particles
+/// with at least 2 force-carrying contacts (compressive normal force, f·l > 0) and the
+/// force-carrying contacts between them, `2 N_c / N` over those. This is the reference
+/// for the frictional rule: the peel differs from it only by its later passes (a
+/// particle left with one contact when its partner goes) and by the contacts it counts
+/// although their normal force is not compressive (a dashpot pulling apart).
+fn load_bearing_coordination(s: &Snapshot) -> f64 {
+    let carrying: Vec<&Contact> = s
+        .contacts
+        .iter()
+        .filter(|c| c.force.dot(&c.branch) > 0.0)
+        .collect();
+    let mut count = vec![0usize; s.positions.len()];
+    for c in &carrying {
+        count[c.i] += 1;
+        count[c.j] += 1;
+    }
+    let kept = count.iter().filter(|&&k| k >= 2).count();
+    let contacts = carrying
+        .iter()
+        .filter(|c| count[c.i] >= 2 && count[c.j] >= 2)
+        .count();
+    2.0 * contacts as f64 / kept as f64
+}
+
+/// 300 spheres of the default scene (Coulomb μ = 0.5 in the tests) prepared to p = 100
+/// (p d/k = 1e-3) with `friction` during the preparation; its snapshot and the
+/// prepared row's tensors (what `series.csv` reports for stage 0).
+fn prepared(friction: f64) -> (Snapshot, Tensors) {
+    let mut scene = Scene::default();
+    scene.particles.count = 300;
+    scene.preparation.friction = friction;
+    let mut e = Experiment::new(&scene, Arc::new(AtomicBool::new(false))).expect("it builds");
+    e.prepare(&mut |_, _, _| {}).expect("the preparation runs");
+    assert!(e.stages[0].is_equilibrium(), "{}", e.stages[0].end);
+    (e.sys.snapshot(), e.rows[0].tensors.clone())
+}
+
+/// A loose frictional packing (prepared with μ = 0.5: φ ≈ 0.576, C = 4.17; the issue's
+/// case) and the dense one of the same scene prepared frictionless.
+///
+/// Frictional: the forces show friction, so the rule is 2 (Thornton 2000) and C* is the
+/// load-bearing coordination within 2 %. In static equilibrium (kinetic/elastic below
+/// 1e-4) a particle cannot hold on one contact and, without cohesion, no contact pulls,
+/// so the two counts are equal (measured: equal, C* = 4.620, the 29 rattlers are the
+/// particles without contact); 2 % is what one particle still moving would shift them
+/// (C*/N* ≈ 4.6/270 = 1.7 %). C* must lie between the frictional and the frictionless
+/// isostatic counts, 4 and 6 (6N degrees of freedom against 3 constraints per sticking
+/// contact, 3N against 1; jammed frictional packings fall from 6 towards 4 as μ grows,
+/// Song, Wang & Makse 2008, Silbert 2010), up to the 6/N* of the rigid motions. The frictionless rule would leave nothing (measured: all 300
+/// rattle), which is what `coordination_corrected` reported before.
+///
+/// Frictionless preparation: tangential forces are round-off (measured 8e-14), the rule
+/// is 4, and C* ≥ 6 − 6/N*, the isostatic bound of a jammed frictionless packing
+/// (measured 6.32).
+#[test]
+fn rattler_rule_follows_the_friction_of_engine_packings() {
+    let (s, row) = prepared(0.5);
+    let t = Tensors::of(&s);
+    assert_eq!(
+        row.coordination_corrected, t.coordination_corrected,
+        "the series' value"
+    );
+    assert_eq!(t.rattler_min_contacts, MIN_CONTACTS_FRICTIONAL);
+    let kept = (s.positions.len() - t.rattlers) as f64;
+    let reference = load_bearing_coordination(&s);
+    assert!(
+        rel(t.coordination_corrected, reference) < 0.02,
+        "C* = {} vs {reference} (C = {}, φ = {})",
+        t.coordination_corrected,
+        t.coordination,
+        t.volume_fraction
+    );
+    assert!(
+        t.coordination_corrected >= 4.0 - 6.0 / kept && t.coordination_corrected < 6.0,
+        "C* = {}",
+        t.coordination_corrected
+    );
+    assert!(t.rattler_fraction < 0.5, "{}", t.rattler_fraction);
+    let four = Tensors::with_rattler_rule(&s, RattlerRule::MinContacts(4));
+    assert!(four.rattler_fraction > 0.9, "{}", four.rattler_fraction);
+
+    let (s, _) = prepared(0.0);
+    let t = Tensors::of(&s);
+    assert_eq!(t.rattler_min_contacts, MIN_CONTACTS_FRICTIONLESS);
+    let kept = (s.positions.len() - t.rattlers) as f64;
+    assert!(
+        t.coordination_corrected >= 6.0 - 6.0 / kept,
+        "C* = {}",
+        t.coordination_corrected
+    );
+}
+
+/// The LAMMPS cross-check runs (data/lammps/cg: N = 2000, sheared at erate 0.1).
+///
+/// Frictional and undamped frictional, steps 500 and 1000: the rule read from the forces
+/// is 2, and C* is the load-bearing coordination within 0.5 % (measured 0.12–0.23 %:
+/// the peel's later passes take 6 of 2000 particles more in the undamped run at step
+/// 500, and it keeps the ≤ 12 contacts whose dashpot pulls; each such particle or
+/// contact moves C* by about 1/N*). The frictionless rule would leave nothing: C ≈ 4.4–4.5.
+///
+/// Frictional at step 0 is not compared: the dashpots of the initial velocity ramp pull
+/// on 62 contacts, which the peel keeps (0.9 % apart).
+///
+/// Undamped at step 0: no tangential spring has been loaded and there is no tangential
+/// dashpot, so the forces cannot show the friction and the rule read is 4 (the
+/// documented limit of reading it from the forces); told 2 it agrees the same way.
+///
+/// Frictionless (μ = 0): the rule read is 4 at every step, also where LAMMPS' sheared
+/// boundary pairs leave their branch by 3e-4 of the mean normal force (below the 1e-2
+/// tolerance); C* = 0 there is the 4-core of C = 4.75 being empty: frictionless spheres
+/// at C < 6 are not a rigid network.
+#[test]
+fn rattler_rule_on_the_lammps_cross_check_dumps() {
+    for tag in ["frictional", "undamped"] {
+        for s in &lammps_run(tag).snapshots {
+            let t = Tensors::of(s);
+            let reference = load_bearing_coordination(s);
+            let frictional = Tensors::with_rattler_rule(s, RattlerRule::MinContacts(2));
+            if s.timestep == 0 && tag == "undamped" {
+                assert_eq!(t.rattler_min_contacts, MIN_CONTACTS_FRICTIONLESS);
+            } else {
+                assert_eq!(
+                    t.rattler_min_contacts, MIN_CONTACTS_FRICTIONAL,
+                    "{tag} {}",
+                    s.timestep
+                );
+                assert_eq!(t.coordination_corrected, frictional.coordination_corrected);
+            }
+            if s.timestep > 0 || tag == "undamped" {
+                let c = frictional.coordination_corrected;
+                assert!(
+                    rel(c, reference) < 5e-3,
+                    "{tag} step {}: C* = {c} vs {reference}",
+                    s.timestep
+                );
+            }
+            let four = Tensors::with_rattler_rule(s, RattlerRule::MinContacts(4));
+            assert!(
+                four.rattler_fraction > 0.9,
+                "{tag}: {}",
+                four.rattler_fraction
+            );
+        }
+    }
+    for s in &lammps_run("frictionless").snapshots {
+        assert_eq!(
+            Tensors::of(s).rattler_min_contacts,
+            MIN_CONTACTS_FRICTIONLESS
+        );
+    }
 }

@@ -6,9 +6,11 @@
 pub mod fields;
 pub mod invariants;
 pub mod lammps;
+pub mod rattlers;
 mod snapshot;
 pub mod tensors;
 
 pub use fields::{Fields, Kernel};
+pub use rattlers::RattlerRule;
 pub use snapshot::{Contact, Snapshot};
 pub use tensors::{sphere_mass, sphere_volume, Tensors};

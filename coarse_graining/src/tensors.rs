@@ -14,14 +14,12 @@ use crate::invariants::{
     deviator, deviatoric_magnitude, lode_angle, mean_stress, principal, signed_deviator, skew_norm,
     sym,
 };
+use crate::rattlers::{Network, RattlerRule};
 use crate::{Contact, Snapshot};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
-
-/// Minimum number of contacts of a non-rattler in 3D (Göncü, Durán & Luding 2010).
-pub const MIN_CONTACTS_NON_RATTLER: usize = 4;
 
 /// Everything the cell-averaged coarse graining reports for one snapshot.
 #[derive(Clone, Debug, Serialize)]
@@ -58,9 +56,14 @@ pub struct Tensors {
     pub contacts: usize,
     /// `2 N_c / N`.
     pub coordination: f64,
-    /// `2 N_c* / N*` after rattlers (fewer than 4 contacts) are removed iteratively.
+    /// `2 N_c* / N*` after rattlers are removed iteratively ([`crate::rattlers`]).
     pub coordination_corrected: f64,
     pub rattlers: usize,
+    /// `rattlers / N`.
+    pub rattler_fraction: f64,
+    /// The minimum contact count of a non-rattler that was applied: 2 (frictional) or 4
+    /// (frictionless) when read from the forces, else the caller's.
+    pub rattler_min_contacts: usize,
     /// Mean normal force over the contacts, the strong/weak threshold.
     pub mean_normal_force: f64,
 }
@@ -233,13 +236,19 @@ impl FirstPass {
 }
 
 impl Tensors {
+    /// The tensors of `s`, rattlers told by [`RattlerRule::Auto`] (from the forces).
     pub fn of(s: &Snapshot) -> Tensors {
+        Tensors::with_rattler_rule(s, RattlerRule::Auto)
+    }
+
+    /// The tensors of `s`, rattlers told by `rule`.
+    pub fn with_rattler_rule(s: &Snapshot, rule: RattlerRule) -> Tensors {
         let volume = s.volume();
         let n = s.positions.len();
         let vp: Vec<f64> = s.radii.iter().map(|&r| sphere_volume(r)).collect();
         // The rattler peeling is independent of the sums: run them side by side.
-        let ((first, second), (coordination_corrected, rattlers)) =
-            rayon::join(|| contact_sums(s, &vp), || corrected_coordination(s));
+        let ((first, second), network) =
+            rayon::join(|| contact_sums(s, &vp), || Network::of(s, rule));
         let mean_normal_force = first.mean_normal_force();
         let inv_count = first.inv_count();
 
@@ -302,64 +311,11 @@ impl Tensors {
             } else {
                 0.0
             },
-            coordination_corrected,
-            rattlers,
+            coordination_corrected: network.coordination,
+            rattlers: network.rattlers,
+            rattler_fraction: network.rattler_fraction,
+            rattler_min_contacts: network.min_contacts,
             mean_normal_force,
         }
     }
-}
-
-/// Coordination without rattlers: particles with fewer than
-/// [`MIN_CONTACTS_NON_RATTLER`] contacts are removed, with their contacts, until none
-/// is left. Returns `(2 N_c*/N*, number of rattlers)`; 0 when every particle rattles.
-pub fn corrected_coordination(s: &Snapshot) -> (f64, usize) {
-    let n = s.positions.len();
-    let mut degree = vec![0u32; n];
-    for c in &s.contacts {
-        degree[c.i] += 1;
-        degree[c.j] += 1;
-    }
-    // Adjacency in CSR form so that a removal can update the partners.
-    let mut start = vec![0u32; n + 1];
-    for i in 0..n {
-        start[i + 1] = start[i] + degree[i];
-    }
-    let mut fill = start.clone();
-    let mut adjacent = vec![0u32; start[n] as usize];
-    for c in &s.contacts {
-        adjacent[fill[c.i] as usize] = c.j as u32;
-        fill[c.i] += 1;
-        adjacent[fill[c.j] as usize] = c.i as u32;
-        fill[c.j] += 1;
-    }
-    let min = MIN_CONTACTS_NON_RATTLER as u32;
-    let mut removed: Vec<bool> = degree.iter().map(|&d| d < min).collect();
-    let mut stack: Vec<u32> = (0..n as u32).filter(|&i| removed[i as usize]).collect();
-    while let Some(i) = stack.pop() {
-        let i = i as usize;
-        for &j in &adjacent[start[i] as usize..start[i + 1] as usize] {
-            let j = j as usize;
-            if removed[j] {
-                continue;
-            }
-            degree[j] -= 1;
-            if degree[j] < min {
-                removed[j] = true;
-                stack.push(j as u32);
-            }
-        }
-    }
-    let rattlers = removed.iter().filter(|&&r| r).count();
-    let kept_contacts = s
-        .contacts
-        .iter()
-        .filter(|c| !removed[c.i] && !removed[c.j])
-        .count();
-    let kept = n - rattlers;
-    let z = if kept > 0 {
-        2.0 * kept_contacts as f64 / kept as f64
-    } else {
-        0.0
-    };
-    (z, rattlers)
 }

@@ -6,7 +6,7 @@ use crate::outputs::{atomically, Table};
 use grainlaw_cg::fields::{field_unit, FIELD_NAMES};
 use grainlaw_cg::invariants::{six, COMPONENTS};
 use grainlaw_cg::lammps::{self, ContactRole, DumpFormat};
-use grainlaw_cg::{Fields, Kernel, Snapshot, Tensors};
+use grainlaw_cg::{Fields, Kernel, RattlerRule, Snapshot, Tensors};
 use nalgebra::Matrix3;
 use std::path::{Path, PathBuf};
 
@@ -42,6 +42,11 @@ pub struct CgArgs {
     /// always removed.
     #[arg(long)]
     pub velocity_gradient: Option<String>,
+    /// Rattlers: particles with fewer contacts than N are removed, iteratively, before
+    /// `coordination_corrected`; `auto` takes 2 if some contact carries a tangential
+    /// force (frictional, Thornton 2000) and 4 otherwise (frictionless, d + 1).
+    #[arg(long, default_value = "auto", value_name = "N|auto")]
+    pub rattler_min_contacts: String,
 }
 
 fn parse_numbers(flag: &str, text: &str, count: usize) -> Result<Vec<f64>, String> {
@@ -88,6 +93,8 @@ pub fn run(args: &CgArgs) -> Result<(), Failure> {
         ),
         None => Matrix3::zeros(),
     };
+    let rule = RattlerRule::parse("--rattler-min-contacts", &args.rattler_min_contacts)
+        .or_fail(Kind::BadInput)?;
     let field = match &args.field {
         Some(text) => Some((
             Kernel::parse(text).or_fail(Kind::BadInput)?,
@@ -101,7 +108,10 @@ pub fn run(args: &CgArgs) -> Result<(), Failure> {
         lammps::snapshots(&atoms, &pairs, &args.contacts, &gradient).or_fail(Kind::BadInput)?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| Failure::io(format!("--out {}: {e}", args.out.display())))?;
-    let tensors: Vec<Tensors> = snapshots.iter().map(Tensors::of).collect();
+    let tensors: Vec<Tensors> = snapshots
+        .iter()
+        .map(|s| Tensors::with_rattler_rule(s, rule))
+        .collect();
     let fields = match field {
         Some((kernel, grid)) => Some(
             snapshots
@@ -202,6 +212,14 @@ pub fn tensor_table(
     t.push_u64(
         "rattlers",
         tensors.iter().map(|x| x.rattlers as u64).collect(),
+    );
+    scalar(&mut t, "rattler_fraction", &|x| x.rattler_fraction);
+    t.push_u64(
+        "rattler_min_contacts",
+        tensors
+            .iter()
+            .map(|x| x.rattler_min_contacts as u64)
+            .collect(),
     );
     if let Some(f) = fields {
         t.push_f64("homogeneity", f.iter().map(Fields::homogeneity).collect());

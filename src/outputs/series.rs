@@ -85,9 +85,12 @@ pub fn columns() -> Vec<ColumnDef> {
         col(
             "coordination_corrected",
             "1",
-            "the same without rattlers (< 4 contacts, removed iteratively)",
+            "the same without rattlers, removed iteratively: fewer than 2 contacts if some contact carries a tangential force (frictional), else fewer than 4",
             |r| r.tensors.coordination_corrected,
         ),
+        col("rattler_fraction", "1", "rattlers / N", |r| {
+            r.tensors.rattler_fraction
+        }),
     ]);
     tensor_cols(
         &mut c,

@@ -62,8 +62,14 @@ pub fn state_columns(results: &[StateResult], analysis: &Analysis) -> Vec<StateC
     add("coordination", "1", "2 N_c / N", &|r| {
         r.prepared.tensors.coordination
     });
-    add("coordination_corrected", "1", "C* without rattlers", &|r| {
-        r.prepared.tensors.coordination_corrected
+    add(
+        "coordination_corrected",
+        "1",
+        "C* without rattlers (fewer than 2 contacts if frictional, else 4; iterative)",
+        &|r| r.prepared.tensors.coordination_corrected,
+    );
+    add("rattler_fraction", "1", "rattlers / N", &|r| {
+        r.prepared.tensors.rattler_fraction
     });
     add(
         "anisotropy",
