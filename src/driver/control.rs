@@ -143,12 +143,20 @@ pub fn stage_control(stage: &Stage, rate: f64, stress: &Matrix3<f64>, t_c: f64) 
 /// coordination, [`Servo::set_modulus`]); a modulus fitted to Δσ/Δε was tried and
 /// drifted during plastic flow, where it traded off against the integral and left a
 /// steady error of 2 %. The integral is frozen while the rate is clamped (no wind-up).
+///
+/// Nothing in it depends on the sign of the stress: a tensile target, or a stress that
+/// crosses zero (a cohesive sample unloaded and pulled), is driven by the same error.
+/// M is floored at the affine modulus of a network with C = 4, so a sample whose
+/// contacts open on the way to failure keeps a finite, conservative gain.
 pub struct Servo {
     pub modulus: f64,
     pub tau: f64,
     pub rate_max: f64,
     dt: f64,
     integral: [f64; 6],
+    /// Whether a stress-controlled slot ran at ±rate_max in the last step: the servo is
+    /// still on its way to a target far away, not holding it.
+    pub clamped: bool,
 }
 
 impl Servo {
@@ -159,6 +167,7 @@ impl Servo {
             rate_max,
             dt,
             integral: [0.0; 6],
+            clamped: false,
         }
     }
 
@@ -172,6 +181,7 @@ impl Servo {
     pub fn velocity_gradient(&mut self, slots: &[Ctl; 6], stress: &Matrix3<f64>) -> Matrix3<f64> {
         let mut l = Matrix3::zeros();
         let tau = self.tau;
+        self.clamped = false;
         for (k, c) in slots.iter().enumerate() {
             l[SLOTS[k]] = match *c {
                 Ctl::Rate(r) => r,
@@ -181,6 +191,8 @@ impl Servo {
                     let clamped = raw.clamp(-self.rate_max, self.rate_max);
                     if clamped == raw {
                         self.integral[k] += e * self.dt;
+                    } else {
+                        self.clamped = true;
                     }
                     clamped
                 }

@@ -2,9 +2,10 @@
 //! control and energy bookkeeping, recording the series rows.
 
 use super::control::{log_strain, stage_control, Ctl, Servo, SLOTS};
+use super::network::{law_temperature, Network, PlasticReadout};
 use crate::scene::generate::random_packing;
-use crate::scene::{Condition, Scene, Stage};
-use grainlaw_cg::invariants::{deviatoric_magnitude, mean_stress, sym, COMPONENTS};
+use crate::scene::{largest_principal, Condition, Observed, Scene, Stage};
+use grainlaw_cg::invariants::{mean_stress, sym, COMPONENTS};
 use grainlaw_cg::Tensors;
 use grainlaw_rve::packing::Packing;
 use grainlaw_rve::{Options, Rve, TimeStepPolicy};
@@ -32,6 +33,42 @@ pub struct Row {
     pub dissipated_energy: f64,
     pub input_work: f64,
     pub inertial_number: f64,
+    /// Fraction of the contacts whose normal force is attractive.
+    pub adhesive_fraction: f64,
+    /// Mean plastic overlap δ0 of the touching contacts (NaN: the law has none the
+    /// snapshot can give, see [`PlasticReadout`]).
+    pub mean_plastic_overlap: f64,
+    /// The law's temperature as the stage set it (NaN: the law has none).
+    pub temperature: f64,
+    /// max(p, (1/3V) Σ |f·l|): the stress scale of the inertial number and of the
+    /// stress tracking, positive also where a cohesive sample carries p ≈ 0.
+    pub stress_scale: f64,
+}
+
+/// The state at the end of a stage (or of the preparation).
+#[derive(Clone, Debug, Serialize)]
+pub struct After {
+    pub volume_fraction: f64,
+    /// 2 N_c/N.
+    pub coordination: f64,
+    pub adhesive_fraction: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_plastic_overlap: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<f64>,
+}
+
+impl After {
+    fn of(row: &Row) -> After {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        After {
+            volume_fraction: row.tensors.volume_fraction,
+            coordination: row.tensors.coordination,
+            adhesive_fraction: row.adhesive_fraction,
+            mean_plastic_overlap: finite(row.mean_plastic_overlap),
+            temperature: finite(row.temperature),
+        }
+    }
 }
 
 /// How a stage ended.
@@ -45,6 +82,20 @@ pub struct StageReport {
     /// stage's rows after its first tenth, relative to max(|σ*|, p).
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub stress_tracking_error: BTreeMap<String, f64>,
+    /// The state the stage left (None: the stage failed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub after: Option<After>,
+    /// Test stages: the largest principal stress σ_1 reached (tension positive, checked
+    /// every 20 steps) — the tensile strength when positive; ≤ 0: never in tension …
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tensile_strength: Option<f64>,
+    /// … and the stage's driving strain where it was reached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strain_at_peak: Option<f64>,
+    /// The driving strain where a condition relative to the peak (`failure`,
+    /// `… < F * peak`) ended the stage.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strain_at_failure: Option<f64>,
 }
 
 /// A stress target missed by more than this (relative) is warned about.
@@ -63,6 +114,10 @@ impl StageReport {
             end: format!("failed: {error}"),
             max_inertial_number: f64::NAN,
             stress_tracking_error: BTreeMap::new(),
+            after: None,
+            tensile_strength: None,
+            strain_at_peak: None,
+            strain_at_failure: None,
         }
     }
 
@@ -96,6 +151,9 @@ pub struct Experiment {
     pub vtk: Option<(std::path::PathBuf, u64)>,
     vtk_frames: usize,
     rows_in_stage: u64,
+    /// The law's temperature now (a stage may set it), if it has one.
+    temperature: Option<f64>,
+    plastic: Option<PlasticReadout>,
 }
 
 impl Experiment {
@@ -145,6 +203,8 @@ impl Experiment {
             vtk: None,
             vtk_frames: 0,
             rows_in_stage: 0,
+            temperature: law_temperature(&scene.contact.normal),
+            plastic: PlasticReadout::of(&scene.contact.normal),
         };
         e.refresh();
         Ok(e)
@@ -240,11 +300,16 @@ impl Experiment {
         }
         self.rows_in_stage += 1;
         let tensors = Tensors::of(&snapshot);
+        let network = Network::of(&snapshot, self.plastic);
         let elastic = self.sys.elastic_energy();
         let l = self.sys.velocity_gradient();
         let d = sym(&l).norm();
-        let p = tensors.p.max(f64::MIN_POSITIVE);
-        let inertial = d * self.mean_diameter / (p / self.scene.particles.density).sqrt();
+        // The scale is p where no contact pulls (then Σ|f·l|/3V is the contact part of
+        // p); a cohesive sample near σ = 0 keeps its contact forces' scale instead of
+        // dividing by p ≈ 0.
+        let scale = tensors.p.max(network.stress_scale);
+        let inertial = d * self.mean_diameter
+            / (scale.max(f64::MIN_POSITIVE) / self.scene.particles.density).sqrt();
         self.rows.push(Row {
             stage,
             step: self.sys.counters().steps,
@@ -257,6 +322,10 @@ impl Experiment {
             input_work: self.input_work,
             inertial_number: inertial,
             tensors,
+            adhesive_fraction: network.adhesive_fraction,
+            mean_plastic_overlap: network.mean_plastic_overlap.unwrap_or(f64::NAN),
+            temperature: self.temperature.unwrap_or(f64::NAN),
+            stress_scale: scale,
         });
         Ok(())
     }
@@ -274,6 +343,7 @@ impl Experiment {
         let prep = self.scene.preparation.clone();
         // The preparation's friction, also when a state that was tested is prepared again.
         self.sys.reset_law();
+        self.temperature = law_temperature(&self.scene.contact.normal);
         if prep.friction > 0.0 || self.has_friction() {
             self.set_coefficient("tangential", "friction", prep.friction)?;
         }
@@ -355,18 +425,24 @@ impl Experiment {
         }
         // The tests start from the law as the scene built it.
         self.sys.reset_law();
+        self.temperature = law_temperature(&self.scene.contact.normal);
         // The tests' energy bookkeeping starts here.
         self.input_work = 0.0;
         self.contact_work = 0.0;
         self.elastic_reference = self.sys.elastic_energy();
+        self.record(0)?;
         self.stages.push(StageReport {
             name: "preparation".into(),
             steps,
             end,
             max_inertial_number: 0.0,
             stress_tracking_error: BTreeMap::new(),
+            after: self.rows.last().map(After::of),
+            tensile_strength: None,
+            strain_at_peak: None,
+            strain_at_failure: None,
         });
-        self.record(0)
+        Ok(())
     }
 
     /// Why a preparation ended short of static equilibrium: interrupted, not jammed
@@ -476,6 +552,9 @@ impl Experiment {
         for (slot, values) in &stage.contact {
             for (name, &value) in values {
                 self.set_coefficient(slot, name, value)?;
+                if slot == "normal" && name == "temperature" {
+                    self.temperature = Some(value);
+                }
             }
         }
         let t_c = self.t_c();
@@ -509,7 +588,19 @@ impl Experiment {
         let mut steps = 0u64;
         let mut max_inertial: f64 = 0.0;
         let mut tracking = [0.0f64; 6];
+        // The same while the sample has not softened (σ_1 within 90 % of its peak, or
+        // never tensile): a miss only after the peak is a failure the servo cannot
+        // follow, not a rate it cannot hold.
+        let mut tracking_intact = [0.0f64; 6];
+        let mut intact_rows = 0u64;
         let mut slots = control.slots;
+        // The largest principal stress of the stage and the driving strain there; the
+        // peak of the until condition's quantity; where a relative condition held.
+        let mut peak_tension = (f64::NEG_INFINITY, 0.0);
+        let mut until_peak = f64::NEG_INFINITY;
+        let mut strain_at_failure = None;
+        let named_failure = stage.until.as_deref().map(str::trim) == Some("failure");
+        let mut settled_at: Option<f64> = None;
         let end = loop {
             self.advance(&slots, &mut servo)?;
             steps += 1;
@@ -545,18 +636,30 @@ impl Experiment {
                     end = Some("time");
                 }
             }
-            if let Some(c) = &until {
-                if steps % 20 == 0 {
-                    let s = self.stress();
-                    let z =
-                        2.0 * self.sys.contact_count() as f64 / self.sys.particles().len() as f64;
-                    if c.holds(
-                        mean_stress(&s),
-                        deviatoric_magnitude(&s),
-                        self.sys.volume_fraction(),
-                        z,
-                    ) {
-                        end = Some("until");
+            if steps % 20 == 0 {
+                let s = self.stress();
+                let sigma_1 = largest_principal(&s);
+                if sigma_1 > peak_tension.0 {
+                    peak_tension = (sigma_1, drive_strain);
+                }
+                if let Some(c) = &until {
+                    // Counting contacts is a pass over the pairs: only when asked for.
+                    let coordination = if c.quantity == "coordination" {
+                        2.0 * self.sys.contact_count() as f64 / self.sys.particles().len() as f64
+                    } else {
+                        f64::NAN
+                    };
+                    let x = c.value(&Observed {
+                        stress: s,
+                        phi: self.sys.volume_fraction(),
+                        coordination,
+                    });
+                    until_peak = until_peak.max(x);
+                    if c.holds(x, until_peak) {
+                        end = Some(if named_failure { "failure" } else { "until" });
+                        if c.is_relative() {
+                            strain_at_failure = Some(drive_strain);
+                        }
                     }
                 }
             }
@@ -574,15 +677,34 @@ impl Experiment {
                 let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
                 max_inertial = max_inertial.max(i);
                 // After the servo's start-up (the first tenth of the stage).
-                if expected.is_none_or(|n| steps as f64 >= 0.1 * n) {
+                // After the servo's start-up: the first tenth of the stage and, for a
+                // target far from the stage's start (unloading to σ = 0), 25 τ after
+                // the servo's arrival (the first row where no slot runs at its largest
+                // rate; the slow mode of the servo decays as exp(−0.21 t/τ), so 25 τ
+                // take an overshoot of the proportional band down 200-fold). A servo
+                // still on its way at the stage's end is measured there. Relative to
+                // the row's stress scale, p for a cohesionless packing: a target of 0
+                // is measured against the contact forces' scale, not against p ≈ 0.
+                let now = self.sys.time();
+                if settled_at.is_none() && !servo.clamped {
+                    settled_at = Some(now + 25.0 * servo.tau);
+                }
+                let started = expected.is_none_or(|n| steps as f64 >= 0.1 * n);
+                if started && (settled_at.is_some_and(|t| now >= t) || end.is_some()) {
                     let sigma = self.stress();
-                    let p = mean_stress(&sigma).abs();
+                    let scale = self.rows.last().map_or(0.0, |r| r.stress_scale);
+                    let intact =
+                        peak_tension.0 <= 0.0 || largest_principal(&sigma) >= 0.9 * peak_tension.0;
                     for (k, slot) in slots.iter().enumerate() {
                         if let Ctl::Stress(target) = *slot {
-                            let miss = (sigma[SLOTS[k]] - target).abs();
-                            tracking[k] = tracking[k].max(miss / target.abs().max(p));
+                            let miss = (sigma[SLOTS[k]] - target).abs() / target.abs().max(scale);
+                            tracking[k] = tracking[k].max(miss);
+                            if intact {
+                                tracking_intact[k] = tracking_intact[k].max(miss);
+                            }
                         }
                     }
+                    intact_rows += u64::from(intact);
                 }
                 let fraction = expected.map(|n| (steps as f64 / n).min(1.0));
                 progress(&label, fraction, drive_strain);
@@ -597,15 +719,35 @@ impl Experiment {
                  not quasi-static (lower the stage's rate)"
             ));
         }
-        let stress_tracking_error: BTreeMap<String, f64> = slots
-            .iter()
-            .zip(COMPONENTS)
-            .zip(tracking)
-            .filter(|((slot, _), _)| matches!(slot, Ctl::Stress(_)))
-            .map(|((_, name), e)| (name.to_string(), e))
-            .collect();
+        let held = |errors: [f64; 6]| -> BTreeMap<String, f64> {
+            slots
+                .iter()
+                .zip(COMPONENTS)
+                .zip(errors)
+                .filter(|((slot, _), _)| matches!(slot, Ctl::Stress(_)))
+                .map(|((_, name), e)| (name.to_string(), e))
+                .collect()
+        };
+        let stress_tracking_error = held(tracking);
+        let before_peak = held(tracking_intact);
         for (name, e) in &stress_tracking_error {
-            if *e > STRESS_TRACKING_TOLERANCE {
+            let intact = before_peak[name];
+            if *e > STRESS_TRACKING_TOLERANCE && intact <= STRESS_TRACKING_TOLERANCE {
+                self.warnings.push(format!(
+                    "{label}: stress_{name} missed its target by up to {:.1} % (> {:.0} %) \
+                     only after the peak of the largest principal stress ({:.4e}), {}: \
+                     the sample failed faster than the servo follows (a lower rate does \
+                     not remove this)",
+                    100.0 * e,
+                    100.0 * STRESS_TRACKING_TOLERANCE,
+                    peak_tension.0,
+                    if intact_rows > 0 {
+                        format!("within {:.2} % before it", 100.0 * intact)
+                    } else {
+                        "reached before the servo's start-up ended".to_string()
+                    }
+                ));
+            } else if *e > STRESS_TRACKING_TOLERANCE {
                 self.warnings.push(format!(
                     "{label}: stress_{name} missed its target by up to {:.1} % (> {:.0} %): \
                      the servo cannot hold it at this rate (lower the stage's rate)",
@@ -620,6 +762,10 @@ impl Experiment {
             end: end.to_string(),
             max_inertial_number: max_inertial,
             stress_tracking_error,
+            after: self.rows.last().map(After::of),
+            tensile_strength: peak_tension.0.is_finite().then_some(peak_tension.0),
+            strain_at_peak: peak_tension.0.is_finite().then_some(peak_tension.1),
+            strain_at_failure,
         });
         Ok(())
     }

@@ -105,7 +105,10 @@ pub fn columns() -> Vec<ColumnDef> {
         col("elastic_energy", "J", "elastic energy stored in the contacts", |r| r.elastic_energy),
         col("dissipated_energy", "J", "work of the contact forces not stored elastically, since the preparation", |r| r.dissipated_energy),
         col("input_work", "J", "work done on the cell by the imposed deformation, ∫ V tr(L σ) dt, since the preparation", |r| r.input_work),
-        col("inertial_number", "1", "I = |D| d̄ / sqrt(p/ρ); quasi-static below 1e-3", |r| r.inertial_number),
+        col("inertial_number", "1", "I = |D| d̄ / sqrt(P/ρ), P = max(p, Σ|f·l|/3V); quasi-static below 1e-3", |r| r.inertial_number),
+        col("adhesive_fraction", "1", "fraction of the contacts whose normal force is attractive (f·l < 0)", |r| r.adhesive_fraction),
+        col("mean_plastic_overlap", "m", "mean plastic overlap δ0 = δ − (f_n + f_a)/k2 of the touching contacts (hysteretic with constant k2, sinter; NaN for other laws)", |r| r.mean_plastic_overlap),
+        col("temperature", "K", "the contact law's temperature as the stage set it (sinter; NaN for other laws)", |r| r.temperature),
     ]);
     c
 }

@@ -10,7 +10,7 @@ mod legacy;
 pub use legacy::check_contact;
 mod stage;
 
-pub use condition::Condition;
+pub use condition::{largest_principal, Condition, Observed, Threshold};
 pub use stage::{Component, Control, Direction, Path, Stage};
 
 use grainlaw_rve::contact::{ContactSpec, MeanPair};
