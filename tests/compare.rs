@@ -236,10 +236,10 @@ fn friction_example_end_to_end_shows_the_friction_trend() {
     // spheres Peyneau & Roux 2008, residual q/p ≈ 0.2): friction lets the contact
     // network carry shear through tangential forces and sustain a more anisotropic
     // contact fabric, so the residual stress ratio and the contact-normal anisotropy
-    // grow from μ = 0 to μ = 0.5. Measured here (means ± standard error over the two
-    // seeds): q/p 0.22 ± 0.01 against 1.14 ± 0.06, a_c 0.28 ± 0.02 against 0.97 ± 0.03
-    // (at 200 spheres): differences of more than ten standard errors, so three is
-    // asked, with the error each time from this run.
+    // grow from μ = 0 to μ = 0.5. Measured here (250 spheres, 2 seeds, mean ± standard
+    // error): q/p 0.18 ± 0.05 against 1.16 ± 0.06, a_c 0.24 ± 0.05 against 1.07 ± 0.03,
+    // 13 and 14 standard errors apart (3 seeds of 500 spheres to ε = 0.15: 23 each);
+    // three are asked, with the errors of this run.
     for q in ["residual_stress_ratio", "residual_contact_anisotropy"] {
         let (m0, e0) = (
             num(&rows["mu0"], &format!("{q}_mean")),
@@ -260,7 +260,7 @@ fn friction_example_end_to_end_shows_the_friction_trend() {
 
     // Stress–force–fabric (Ouadfel & Rothenburg 2001; Azéma & Radjai): to first order
     // in the anisotropies q/p = 2/5 (a_c + a_l + a_n + a_t). The truncation leaves
-    // terms of second order, measured at 1–14 % here (largest without friction, where
+    // terms of second order, measured at 1–6 % here (1–14 % at 200 spheres) (largest without friction, where
     // the stress ratio itself is small); 25 % is allowed.
     for v in names {
         let r = &rows[v];

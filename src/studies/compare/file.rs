@@ -41,6 +41,9 @@ struct VariantTable {
     scene: Option<PathBuf>,
 }
 
+/// Per slot, the coefficients a shared variant's paths set (`slot → name → value`).
+pub type Coefficients = BTreeMap<String, BTreeMap<String, f64>>;
+
 /// How a variant's RVEs are prepared.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preparation {
@@ -68,7 +71,7 @@ pub struct Variant {
     pub contact: ContactSpec,
     pub preparation: Preparation,
     /// For a shared variant: the coefficients its paths set at their start, per slot.
-    pub coefficients: BTreeMap<String, BTreeMap<String, f64>>,
+    pub coefficients: Coefficients,
     /// Where the law came from, for the summary.
     pub source: String,
     /// Why it is prepared on its own (empty when shared).
@@ -142,7 +145,7 @@ fn share(
     base: &ContactSpec,
     variant: &ContactSpec,
     settable: &[String],
-) -> Result<Result<BTreeMap<String, BTreeMap<String, f64>>, String>, String> {
+) -> Result<Result<Coefficients, String>, String> {
     let b = contact_table(base)?;
     let v = contact_table(variant)?;
     if b.get("normal") != v.get("normal") {
@@ -150,7 +153,7 @@ fn share(
             "another normal law (the prepared packing depends on it)".into(),
         ));
     }
-    let mut set: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
+    let mut set = Coefficients::new();
     for slot in SETTABLE_SLOTS {
         let empty = toml::Table::new();
         let bs = b.get(slot).and_then(|x| x.as_table()).unwrap_or(&empty);

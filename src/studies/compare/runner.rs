@@ -183,9 +183,7 @@ impl Runner<'_> {
             .iter()
             .position(|r| matches!(r, Err(RunError::Unprepared(_))))
         {
-            if let Err(e) = results.swap_remove(k) {
-                return Err(e);
-            }
+            results.swap_remove(k)?;
         }
         for r in results {
             let (rs, ws) = r?;

@@ -54,8 +54,16 @@ fn normalised(f: &Matrix3<f64>) -> Matrix3<f64> {
     }
 }
 
+/// A row quantity: name, unit, meaning, and how a row's tensors give it.
+type RowQuantity = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&Tensors) -> f64,
+);
+
 /// The row quantities of the series, in order (strains are added from the path).
-const ROW_SERIES: [(&str, &str, &str, fn(&Tensors) -> f64); 13] = [
+const ROW_SERIES: [RowQuantity; 13] = [
     ("stress_ratio", "1", "q/p", |t| t.stress_ratio),
     (
         "p",
