@@ -93,9 +93,9 @@ fn strength(o: &Outcome, name: &str) -> f64 {
 /// pull-off force kc δ_min = kc (k2 − k1)/(k2 + kc) δ_max; at a fixed loading history that
 /// grows with kc (d/dkc > 0: 1e4, 1.67e4, 2.5e4 × δ_max for kc/k1 = 0.5, 1, 2 with
 /// k1/k2 = 1/2), and so must the stress at which the network of such contacts fails in
-/// tension. Measured (N = 250): the strengths are far apart (VALIDATION.md, ~2× per
-/// doubling of kc), so a strict increase by at least 10 % per step is asked, well above
-/// the sample-to-sample scatter of a few percent.
+/// tension. Measured: 22.5, 37.4, 58.8 (N = 250) and 27.4, 51.7, 79.5 (N = 500), a rise
+/// of 55–90 % per doubling of kc; a strict rise of at least 10 % per step is asked, above
+/// the scatter between samples and sizes and far below the rise.
 ///
 /// Also the reliability case of issue 15, "an adhesive sample pulled to failure": the
 /// run finishes, its series has no NaN, the tension stage ends on `failure` with the
@@ -156,7 +156,7 @@ fn pulled_to_failure(o: &Outcome, kc: f64) {
 
 /// Without adhesion (kc = 0) nothing pulls: the largest principal stress of the tension
 /// stage is noise, the kinetic stress and the servo's residual about its zero targets.
-/// Measured 0.02–0.06 (N = 500 and 250), against 27 for kc/k1 = 0.5; asked below 1 % of
+/// Measured 0.067 (N = 250), 0.02–0.06 (N = 500), against 22–27 for kc/k1 = 0.5; asked below 1 % of
 /// the preparation pressure p = 100, so a law that leaked adhesion (strengths of 10 and
 /// more) fails. The stage ends on `failure` at once or by its strain: both are right for
 /// a sample with no strength.
@@ -205,13 +205,15 @@ fn phi_rise(o: &Outcome) -> f64 {
 /// (1) Under a held pressure the plastic overlap grows as dδ0/dt = f/η(T), f the
 /// contact force, which is proportional to p (f ≈ π p d²/(φ C)); the strain rate of
 /// densification follows δ0, so the density rises during sintering, ~10× faster at
-/// p = 100 than at p = 10 for networks of about the same geometry. Measured (N = 500)
-/// Δφ = 0.0094 and 0.0011 (ratio 8.6–9.4); asked: a rise at both pressures above
-/// the servo's noise in φ (1e-5) and a ratio above 3, which a rate not proportional to
-/// the force (or no sintering) misses. (2) The sintered sample is stronger in tension
+/// p = 100 than at p = 10 for networks of about the same geometry. Measured Δφ = 0.0097
+/// and 0.0010 (N = 250, ratio 9.3), 0.0102 and 0.0011 (N = 500), and 7e-8 for the
+/// unsintered run; asked: a rise at p = 10 above 1e-4 (ten times the unsintered drift),
+/// a ratio above 3, which a rate not proportional to the force (or no sintering)
+/// misses, and no rise at room temperature (below a tenth of the sintered one). (2) The sintered sample is stronger in tension
 /// than the same sequence at room temperature (η(0.3)/η(1) = e^11.7: no growth), since
 /// its contacts' pull-off force kc (k2 − k1)/(k2 + kc) δ_max grows with the sintered
-/// δ_max = δ0/(1 − k1/k2); measured 130–139 against 17 (N = 500), asked ≥ 2×. The
+/// δ_max = δ0/(1 − k1/k2); measured 144 against 17.5 (N = 250), 138 against 17 (N = 500),
+/// asked ≥ 2×. The
 /// series carry the temperature the stages set.
 #[test]
 fn sintering_densifies_faster_at_higher_pressure_and_strengthens() {
@@ -283,4 +285,190 @@ fn sintering_densifies_faster_at_higher_pressure_and_strengthens() {
         sintered > 2.0 * unsintered,
         "sintered {sintered} vs unsintered {unsintered}"
     );
+}
+
+/// A row of the plot: strain (%), σ_zz, coordination, adhesive fraction, stage.
+type Point = (f64, f64, f64, f64, usize);
+type Lines = Vec<Vec<(f64, f64)>>;
+
+/// Writes `docs/tension.png` (or `$GRAINLAW_TENSION_PNG`): the compression–tension cycle
+/// of `data/scenes/uniaxial_tension.toml` as shipped (N = 500) for kc/k1 = 0, 0.5, 1, 2,
+/// σ_zz against ε_zz from the prepared state, the tensile branch enlarged, and the
+/// coordination and adhesive fraction on the tensile branch. Not a check (ignored):
+/// `cargo test --release -p grainlaw --test cohesive -- --ignored tension_plot`.
+#[test]
+#[ignore]
+fn tension_plot() {
+    use plotters::prelude::*;
+    let kcs = [0.0, 2.5e4, 5e4, 1e5];
+    let runs: Vec<Outcome> = std::thread::scope(|s| {
+        let handles: Vec<_> = kcs
+            .iter()
+            .map(|&kc| {
+                s.spawn(move || {
+                    let mut scene = load_scene("uniaxial_tension");
+                    if let NormalSpec::Hysteretic(h) = &mut scene.contact.normal {
+                        h.adhesion_stiffness = kc;
+                    }
+                    scene.output.plot = false;
+                    let out = temp(&format!("plot_{kc}"));
+                    let o = run_scene(&scene, &out, true, Some(1)).unwrap();
+                    let _ = std::fs::remove_dir_all(&out);
+                    o
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let path = std::env::var("GRAINLAW_TENSION_PNG")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| repo("docs/tension.png"));
+    grainlaw::outputs::plot::font().unwrap();
+    let root = BitMapBackend::new(&path, (1500, 480)).into_drawing_area();
+    root.fill(&WHITE).unwrap();
+    let (plots, legend) = root.split_horizontally(1250);
+    let panels = plots.split_evenly((1, 3));
+    let colours = [BLACK, BLUE, RGBColor(0, 150, 0), RED];
+    // (ε_zz in %, σ_zz, coordination, adhesive fraction) from the prepared state.
+    let curves: Vec<Vec<Point>> = runs
+        .iter()
+        .map(|o| {
+            let e0 = o.rows[0].strain[(2, 2)];
+            o.rows
+                .iter()
+                .filter(|r| r.stage > 0)
+                .map(|r| {
+                    let t = &r.tensors;
+                    let e = 100.0 * (r.strain[(2, 2)] - e0);
+                    (
+                        e,
+                        t.stress[(2, 2)],
+                        t.coordination,
+                        r.adhesive_fraction,
+                        r.stage,
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let tensile = |c: &[Point]| -> Vec<Point> {
+        // Strain from the start of the tension stage.
+        let t: Vec<_> = c.iter().copied().filter(|p| p.4 == 3).collect();
+        let e0 = t.first().map_or(0.0, |p| p.0);
+        t.into_iter()
+            .map(|p| (p.0 - e0, p.1, p.2, p.3, p.4))
+            .collect()
+    };
+    let e_min = curves.iter().flatten().map(|p| p.0).fold(0.0, f64::min);
+    let e_max = curves.iter().flatten().map(|p| p.0).fold(0.0, f64::max);
+    let s_min = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::min);
+    let s_max = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::max);
+    let t_lo = 0.0;
+    let t_hi = curves
+        .iter()
+        .flat_map(|c| tensile(c))
+        .map(|p| p.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let draw = |area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+                title: &str,
+                x_label: &str,
+                x: std::ops::Range<f64>,
+                y: std::ops::Range<f64>,
+                y_label: &str,
+                pick: &dyn Fn(&[Point]) -> Lines| {
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(x, y)
+            .unwrap();
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|v| format!("{v:.2}"))
+            .y_label_formatter(&|v| {
+                format!("{v:.4}")
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_string()
+            })
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .x_labels(6)
+            .y_labels(8)
+            .draw()
+            .unwrap();
+        for (k, c) in curves.iter().enumerate() {
+            for (i, line) in pick(c).into_iter().enumerate() {
+                let style = colours[k].stroke_width(if i == 0 { 2 } else { 1 });
+                chart.draw_series(LineSeries::new(line, style)).unwrap();
+            }
+        }
+    };
+    draw(
+        &panels[0],
+        "compression, unloading, tension",
+        "axial strain ε_zz from the prepared state (%)",
+        (e_min - 0.02)..(e_max + 0.02),
+        (s_min * 1.05)..(s_max * 1.2 + 5.0),
+        "axial stress σ_zz (Pa), tension positive",
+        &|c| vec![c.iter().map(|p| (p.0, p.1)).collect()],
+    );
+    draw(
+        &panels[1],
+        "the tensile branch",
+        "axial strain from the start of tension (%)",
+        t_lo..t_hi,
+        -5.0..(s_max * 1.1 + 5.0),
+        "axial stress σ_zz (Pa)",
+        &|c| vec![tensile(c).iter().map(|p| (p.0, p.1)).collect()],
+    );
+    draw(
+        &panels[2],
+        "contact network in tension",
+        "axial strain from the start of tension (%)",
+        t_lo..t_hi,
+        0.0..7.0,
+        "coordination (thick), 10 × adhesive fraction (thin)",
+        &|c| {
+            let t = tensile(c);
+            vec![
+                t.iter().map(|p| (p.0, p.2)).collect(),
+                t.iter().map(|p| (p.0, 10.0 * p.3)).collect(),
+            ]
+        },
+    );
+    let text = |s: &str, x: i32, y: i32, size: u32| {
+        legend
+            .draw(&Text::new(s.to_string(), (x, y), ("sans-serif", size)))
+            .unwrap();
+    };
+    text("adhesion kc/k1", 12, 40, 16);
+    for (k, (kc, o)) in kcs.iter().zip(&runs).enumerate() {
+        let y = 70 + 26 * k as i32;
+        legend
+            .draw(&PathElement::new(
+                vec![(12, y + 8), (40, y + 8)],
+                colours[k].stroke_width(3),
+            ))
+            .unwrap();
+        let s = o.stages[3].tensile_strength.unwrap();
+        text(&format!("{} (strength {s:.1})", kc / 5e4), 48, y, 14);
+    }
+    for (i, line) in [
+        "hysteretic law, k1/k2 = 1/2,",
+        "μ = 0.5, N = 500, p0 = 100;",
+        "reduced units: k1 = 5e4, d = 1",
+        "tension: σ_xx = σ_yy = 0,",
+        "until failure (σ_1 < ½ peak)",
+    ]
+    .iter()
+    .enumerate()
+    {
+        text(line, 12, 200 + 20 * i as i32, 13);
+    }
+    root.present().unwrap();
+    eprintln!("wrote {}", path.display());
 }

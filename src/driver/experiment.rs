@@ -601,9 +601,11 @@ impl Experiment {
         let mut strain_at_failure = None;
         let named_failure = stage.until.as_deref().map(str::trim) == Some("failure");
         let mut settled_at: Option<f64> = None;
+        let mut transit = false;
         let end = loop {
             self.advance(&slots, &mut servo)?;
             steps += 1;
+            transit |= settled_at.is_none() && servo.clamped;
             let drive_strain = control.drive.map_or(0.0, |k| self.integrated[k]);
             let mut end = None;
             if let (Some(a), Some(_)) = (stage.strain, control.drive) {
@@ -678,16 +680,17 @@ impl Experiment {
                 max_inertial = max_inertial.max(i);
                 // After the servo's start-up (the first tenth of the stage).
                 // After the servo's start-up: the first tenth of the stage and, for a
-                // target far from the stage's start (unloading to σ = 0), 25 τ after
-                // the servo's arrival (the first row where no slot runs at its largest
-                // rate; the slow mode of the servo decays as exp(−0.21 t/τ), so 25 τ
-                // take an overshoot of the proportional band down 200-fold). A servo
-                // still on its way at the stage's end is measured there. Relative to
+                // target far from the stage's start (unloading to σ = 0: the servo ran
+                // at its largest rate), 25 τ after its arrival (the first row where no
+                // slot runs at its largest rate; the slow mode of the servo decays as
+                // exp(−0.21 t/τ), so 25 τ take an overshoot of the proportional band
+                // down 200-fold). A servo still on its way at the stage's end is
+                // measured there. Relative to
                 // the row's stress scale, p for a cohesionless packing: a target of 0
                 // is measured against the contact forces' scale, not against p ≈ 0.
                 let now = self.sys.time();
                 if settled_at.is_none() && !servo.clamped {
-                    settled_at = Some(now + 25.0 * servo.tau);
+                    settled_at = Some(now + if transit { 25.0 * servo.tau } else { 0.0 });
                 }
                 let started = expected.is_none_or(|n| steps as f64 >= 0.1 * n);
                 if started && (settled_at.is_some_and(|t| now >= t) || end.is_some()) {

@@ -150,7 +150,8 @@ impl Condition {
     pub fn holds(&self, x: f64, peak: f64) -> bool {
         let bound = match self.threshold {
             Threshold::Value(v) => v,
-            Threshold::Peak(_) if !(peak > 0.0) => return false,
+            // A NaN peak (nothing measured yet) does not arm it either.
+            Threshold::Peak(_) if peak.is_nan() || peak <= 0.0 => return false,
             Threshold::Peak(f) => f * peak,
         };
         match self.op.as_str() {
