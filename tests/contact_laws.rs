@@ -147,6 +147,16 @@ netcdf = false
             row.step
         );
     }
-    assert!(!series_one.contains("NaN") && !series_one.contains("inf"));
+    // Every column is finite but those documented as NaN where the law has no such
+    // quantity (a temperature, a plastic overlap of constant k2).
+    let header: Vec<&str> = series_one.lines().next().unwrap().split(',').collect();
+    for line in series_one.lines().skip(1) {
+        for (name, value) in header.iter().zip(line.split(',')) {
+            if !["temperature", "mean_plastic_overlap"].contains(name) {
+                let v: f64 = value.parse().unwrap();
+                assert!(v.is_finite(), "{name} = {value}");
+            }
+        }
+    }
     assert_eq!(series_one, series_two, "1 and 2 threads differ");
 }

@@ -44,6 +44,11 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 /// 1e-12 × the column's largest magnitude (a column that crosses zero, like an
 /// off-diagonal fabric component, is compared on its own scale).
 ///
+/// The references were written before the reshaping of issue 10 and written again
+/// once, deliberately, when the springs' half-step increments took the half-step
+/// geometry (issue 11's energy bookkeeping: it made a frictional packing's energy
+/// second order in dt); they guard against every other change of the dynamics.
+///
 /// Why round-off and not bit for bit: the reference was written before the reshaping,
 /// whose one definition of the sphere volume (4/3 π r^3 by `powi`, was r·r·r in the
 /// coarse graining) moves the fabric by up to 2e-13 relative. Everything the dynamics

@@ -72,9 +72,13 @@ fn every_scene_in_data_scenes_runs() {
     let mut names: Vec<PathBuf> = std::fs::read_dir(repo("data/scenes"))
         .unwrap()
         .map(|e| e.unwrap().path())
-        // Sweep files (a `[sweep]` table, no stages) are `grainlaw table`'s, not scenes.
+        // Sweep files (a `[sweep]` table, no stages) are `grainlaw table`'s and compare
+        // files (`[compare]`) `grainlaw compare`'s (tests/compare.rs), not scenes.
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .filter(|p| !std::fs::read_to_string(p).unwrap().contains("\n[sweep]"))
+        .filter(|p| {
+            let text = std::fs::read_to_string(p).unwrap();
+            !text.contains("\n[sweep]") && !text.contains("\n[compare]")
+        })
         .collect();
     names.sort();
     assert!(names.len() >= 8, "a scene per path: {names:?}");
@@ -336,6 +340,16 @@ fn simple_shear_to_strain_ten_is_steady_and_closes_the_energy_balance() {
     assert!(
         (balance - w).abs() < 0.01 * w,
         "W = {w}, ΔK + ΔE + D = {balance}"
+    );
+    // The same balance with D from the laws' own channels (dashpots and sliding here):
+    // first order in dt for a normal dashpot with friction (VALIDATION.md), 1 % of W
+    // at the default t_c/50.
+    let d = end.dissipation;
+    assert!(d.viscous > 0.0 && d.sliding > 0.0, "{d:?}");
+    assert!(
+        end.energy_balance_error.abs() < 0.01 * w,
+        "W = {w}, W − ΔK − ΔE − Σ D = {}",
+        end.energy_balance_error
     );
     assert!(
         o.warnings.iter().any(|m| m.contains("inertial number")),

@@ -7,6 +7,7 @@ use crate::scene::generate::random_packing;
 use crate::scene::{largest_principal, Condition, Observed, Scene, Stage};
 use grainlaw_cg::invariants::{mean_stress, sym, COMPONENTS};
 use grainlaw_cg::Tensors;
+use grainlaw_rve::contact::Dissipation;
 use grainlaw_rve::packing::Packing;
 use grainlaw_rve::{Options, Rve, TimeStepPolicy};
 use nalgebra::Matrix3;
@@ -32,6 +33,12 @@ pub struct Row {
     pub elastic_energy: f64,
     pub dissipated_energy: f64,
     pub input_work: f64,
+    /// What the contacts dissipated since the preparation, by mechanism (each law's
+    /// own account, independent of `dissipated_energy`).
+    pub dissipation: Dissipation,
+    /// W − ΔK − ΔE − Σ D since the preparation: what the bookkeeping does not close
+    /// (the integrator's O(dt²) error).
+    pub energy_balance_error: f64,
     pub inertial_number: f64,
     /// Fraction of the contacts whose normal force is attractive.
     pub adhesive_fraction: f64,
@@ -142,6 +149,8 @@ pub struct Experiment {
     input_work: f64,
     contact_work: f64,
     elastic_reference: f64,
+    kinetic_reference: f64,
+    dissipation_reference: Dissipation,
     integrated: [f64; 6],
     pub rows: Vec<Row>,
     pub warnings: Vec<String>,
@@ -195,6 +204,8 @@ impl Experiment {
             input_work: 0.0,
             contact_work: 0.0,
             elastic_reference: 0.0,
+            kinetic_reference: 0.0,
+            dissipation_reference: Dissipation::default(),
             integrated: [0.0; 6],
             rows: Vec::new(),
             warnings: Vec::new(),
@@ -302,6 +313,8 @@ impl Experiment {
         let tensors = Tensors::of(&snapshot);
         let network = Network::of(&snapshot, self.plastic);
         let elastic = self.sys.elastic_energy();
+        let kinetic = self.sys.kinetic_energy();
+        let dissipation = self.sys.dissipation() - self.dissipation_reference;
         let l = self.sys.velocity_gradient();
         let d = sym(&l).norm();
         // The scale is p where no contact pulls (then Σ|f·l|/3V is the contact part of
@@ -316,10 +329,15 @@ impl Experiment {
             time: self.sys.time(),
             strain: log_strain(self.sys.deformation()),
             servo_stress: self.stress(),
-            kinetic_energy: self.sys.kinetic_energy(),
+            kinetic_energy: kinetic,
             elastic_energy: elastic,
             dissipated_energy: -self.contact_work - (elastic - self.elastic_reference),
             input_work: self.input_work,
+            dissipation,
+            energy_balance_error: self.input_work
+                - (kinetic - self.kinetic_reference)
+                - (elastic - self.elastic_reference)
+                - dissipation.total(),
             inertial_number: inertial,
             tensors,
             adhesive_fraction: network.adhesive_fraction,
@@ -430,6 +448,8 @@ impl Experiment {
         self.input_work = 0.0;
         self.contact_work = 0.0;
         self.elastic_reference = self.sys.elastic_energy();
+        self.kinetic_reference = self.sys.kinetic_energy();
+        self.dissipation_reference = self.sys.dissipation();
         self.record(0)?;
         self.stages.push(StageReport {
             name: "preparation".into(),
@@ -550,6 +570,10 @@ impl Experiment {
             self.set_coefficient("tangential", "friction", mu)?;
         }
         for (slot, values) in &stage.contact {
+            // `friction` sets μ_s and μ_d together: it goes first, so that a
+            // `dynamic_friction` beside it is not undone.
+            let mut values: Vec<_> = values.iter().collect();
+            values.sort_by_key(|(name, _)| *name != "friction");
             for (name, &value) in values {
                 self.set_coefficient(slot, name, value)?;
                 if slot == "normal" && name == "temperature" {

@@ -49,8 +49,13 @@ pub struct ContactState {
     pub overlap_rate: f64,
     /// Relative tangential velocity of the contact points, i relative to j (predicted).
     pub vt: Vector3<f64>,
-    /// The same at the half step, for spring increments.
+    /// The same at the half step (velocities and geometry), for spring increments.
     pub vt_half: Vector3<f64>,
+    /// The normal at the half step (to first order; unit to O(dt²)), for the rolling
+    /// and torsion increments.
+    pub n_half: Vector3<f64>,
+    /// The overlap at the half step.
+    pub overlap_half: f64,
     /// ω_i − ω_j (predicted), for rolling and torsion.
     pub w_rel: Vector3<f64>,
     /// ω_i − ω_j at the half step.
@@ -61,6 +66,9 @@ pub struct ContactState {
     pub m_red: f64,
     /// Effective radius R* = r_i r_j / (r_i + r_j).
     pub r_eff: f64,
+    /// |r_ij|² at the previous evaluation (NaN when unknown: a pair new to the list),
+    /// for the laws whose dissipation needs the overlap at the step before.
+    pub distance_prev_sq: f64,
 }
 
 impl ContactState {
@@ -75,8 +83,95 @@ impl ContactState {
 
     /// a12 = 2 a_i a_j / (a_i + a_j), the length used by rolling and torsion resistance.
     pub fn a12(&self) -> f64 {
-        let (ai, aj) = (self.arm_i(), self.arm_j());
+        Self::a12_at(self.radius_i, self.radius_j, self.overlap)
+    }
+
+    /// a12 at the half step, for the rolling and torsion increments.
+    pub fn a12_half(&self) -> f64 {
+        Self::a12_at(self.radius_i, self.radius_j, self.overlap_half)
+    }
+
+    #[inline(always)]
+    fn a12_at(ri: f64, rj: f64, overlap: f64) -> f64 {
+        let (ai, aj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
         2.0 * ai * aj / (ai + aj)
+    }
+
+    /// The overlap at the previous evaluation, at least 0 (a pair that touched during
+    /// this step was in contact from δ = 0); δ itself when unknown.
+    #[inline]
+    pub fn overlap_prev(&self) -> f64 {
+        let prev = self.radius_i + self.radius_j - self.distance_prev_sq.sqrt();
+        if prev.is_finite() {
+            prev.max(0.0)
+        } else {
+            self.overlap
+        }
+    }
+}
+
+/// The energy contacts dissipated, by mechanism (Luding 2008 names them: viscous,
+/// plastic, frictional, rolling and torsional). Each part adds what its own force
+/// dissipated over the step, as the leapfrog integrates it: the dashpots `γ v² dt`, a
+/// Coulomb limit or a plastic branch the work of its force (trapezoid over the step's
+/// displacement) less the change of the energy it stores. An elastic branch gives
+/// exactly zero, so with energy `E` and input work `W`, `W = ΔK + ΔE + Σ D` holds to
+/// the integrator's O(dt²).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Dissipation {
+    /// Every dashpot: normal, tangential, rolling, torsion.
+    pub viscous: f64,
+    /// The normal law's plastic flow: hysteresis, the adhesive branch, sintering.
+    pub plastic: f64,
+    /// Sliding at the Coulomb limit, and the tangential spring a parting contact drops.
+    pub sliding: f64,
+    /// The same for rolling resistance.
+    pub rolling: f64,
+    /// The same for torsion resistance.
+    pub torsion: f64,
+}
+
+impl Dissipation {
+    /// Channel names, in the order of [`Dissipation::channels`].
+    pub const NAMES: [&'static str; 5] = ["viscous", "plastic", "sliding", "rolling", "torsion"];
+
+    pub fn channels(&self) -> [f64; 5] {
+        [
+            self.viscous,
+            self.plastic,
+            self.sliding,
+            self.rolling,
+            self.torsion,
+        ]
+    }
+
+    pub fn total(&self) -> f64 {
+        self.channels().iter().sum()
+    }
+}
+
+impl std::ops::AddAssign for Dissipation {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        self.viscous += o.viscous;
+        self.plastic += o.plastic;
+        self.sliding += o.sliding;
+        self.rolling += o.rolling;
+        self.torsion += o.torsion;
+    }
+}
+
+impl std::ops::Sub for Dissipation {
+    type Output = Self;
+
+    fn sub(self, o: Self) -> Self {
+        Dissipation {
+            viscous: self.viscous - o.viscous,
+            plastic: self.plastic - o.plastic,
+            sliding: self.sliding - o.sliding,
+            rolling: self.rolling - o.rolling,
+            torsion: self.torsion - o.torsion,
+        }
     }
 }
 
@@ -129,12 +224,29 @@ pub trait ContactLaw: Clone + Send + Sync + Debug + 'static {
     /// Per-contact state that must survive neighbour-list rebuilds.
     type History: Copy + Default + Send + Sync + Debug + PartialEq;
 
-    fn interact(&self, s: &ContactState, h: &mut Self::History, dt: f64) -> PairForce;
+    /// The force of a pair in contact over a step of `dt`; what it dissipated is added
+    /// to `d`.
+    fn interact(
+        &self,
+        s: &ContactState,
+        h: &mut Self::History,
+        dt: f64,
+        d: &mut Dissipation,
+    ) -> PairForce;
 
     /// The force of a pair apart (δ < 0) but within [`ContactLaw::reach`]: the
-    /// long-range part alone; the parts that act only while touching forget their
-    /// history.
-    fn interact_gap(&self, s: &ContactState, h: &mut Self::History) -> PairForce;
+    /// long-range part alone; the parts that act only while touching let their history
+    /// go ([`ContactLaw::release`]).
+    fn interact_gap(
+        &self,
+        s: &ContactState,
+        h: &mut Self::History,
+        d: &mut Dissipation,
+    ) -> PairForce;
+
+    /// The parts that act only while touching forget their history as the pair parts;
+    /// the energy their springs still held is dissipated (the model drops it).
+    fn release(&self, s: &ContactState, h: &mut Self::History, d: &mut Dissipation);
 
     /// Elastic energy stored in the contact (for energy bookkeeping, not the time loop).
     fn energy(&self, s: &ContactState, h: &Self::History) -> f64;
@@ -236,11 +348,17 @@ where
     type History = CompositeHistory<N::History, T::History, R::History, O::History>;
 
     #[inline(always)]
-    fn interact(&self, s: &ContactState, h: &mut Self::History, dt: f64) -> PairForce {
-        let fnorm = self.normal.force(s, &mut h.normal, dt);
-        let ft = self.tangential.force(s, &fnorm, &mut h.tangential, dt);
-        let tr = self.rolling.torque(s, &fnorm, &mut h.rolling, dt);
-        let to = self.torsion.torque(s, &fnorm, &mut h.torsion, dt);
+    fn interact(
+        &self,
+        s: &ContactState,
+        h: &mut Self::History,
+        dt: f64,
+        d: &mut Dissipation,
+    ) -> PairForce {
+        let fnorm = self.normal.force(s, &mut h.normal, dt, d);
+        let ft = self.tangential.force(s, &fnorm, &mut h.tangential, dt, d);
+        let tr = self.rolling.torque(s, &fnorm, &mut h.rolling, dt, d);
+        let to = self.torsion.torque(s, &fnorm, &mut h.torsion, dt, d);
         let n_x_ft = s.n.cross(&ft);
         let extra = tr + to;
         PairForce {
@@ -251,15 +369,28 @@ where
     }
 
     #[inline(always)]
-    fn interact_gap(&self, s: &ContactState, h: &mut Self::History) -> PairForce {
-        h.tangential = Default::default();
-        h.rolling = Default::default();
-        h.torsion = Default::default();
+    fn interact_gap(
+        &self,
+        s: &ContactState,
+        h: &mut Self::History,
+        d: &mut Dissipation,
+    ) -> PairForce {
+        self.release(s, h, d);
         PairForce {
             force: s.n * self.normal.gap_force(s, &mut h.normal),
             torque_i: Vector3::zeros(),
             torque_j: Vector3::zeros(),
         }
+    }
+
+    #[inline(always)]
+    fn release(&self, s: &ContactState, h: &mut Self::History, d: &mut Dissipation) {
+        d.sliding += self.tangential.energy(s, &h.tangential);
+        d.rolling += self.rolling.energy(s, &h.rolling);
+        d.torsion += self.torsion.energy(s, &h.torsion);
+        h.tangential = Default::default();
+        h.rolling = Default::default();
+        h.torsion = Default::default();
     }
 
     fn energy(&self, s: &ContactState, h: &Self::History) -> f64 {

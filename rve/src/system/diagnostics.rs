@@ -3,7 +3,7 @@
 
 use super::forces::{contact_state, Kinematics};
 use super::System;
-use crate::contact::{ContactLaw, ContactState, PairForce};
+use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
 use grainlaw_cg::{Contact, Snapshot};
 use nalgebra::{Matrix3, Vector3};
@@ -74,6 +74,7 @@ impl<L: ContactLaw> System<L> {
             w_pred: &p.w,
             radius: &p.radius,
             inv_mass: &p.inv_mass,
+            half_dt: 0.0,
         };
         for (pair, f) in self.pairs.iter().zip(&self.pair_force) {
             let (i, j) = (pair.i as usize, pair.j as usize);
@@ -84,7 +85,14 @@ impl<L: ContactLaw> System<L> {
             if d2 >= reach * reach {
                 continue;
             }
-            let s = contact_state(&kin, &self.velocity_gradient, i, j, r, d2.sqrt(), touch);
+            let s = contact_state(
+                &kin,
+                &self.velocity_gradient,
+                (i, j),
+                r,
+                d2.sqrt(),
+                f64::NAN,
+            );
             visit(pair, &s, r, f);
         }
     }
@@ -105,6 +113,11 @@ impl<L: ContactLaw> System<L> {
         let mut e = 0.0;
         self.for_each_contact(|pair, s, _, _| e += self.law.energy(s, &pair.history));
         e
+    }
+
+    /// The energy the contacts dissipated since the start, by mechanism.
+    pub fn dissipation(&self) -> Dissipation {
+        self.dissipated
     }
 
     /// Total momentum of the fluctuations.

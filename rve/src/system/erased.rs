@@ -5,7 +5,7 @@
 
 use super::{Counters, Options, System};
 use crate::cell::Cell;
-use crate::contact::{ClosedForm, ContactError, ContactLaw, MeanPair};
+use crate::contact::{ClosedForm, ContactError, ContactLaw, Dissipation, MeanPair};
 use crate::error::EngineError;
 use crate::particles::Particles;
 use grainlaw_cg::Snapshot;
@@ -106,6 +106,8 @@ pub trait Rve: Send + Sync {
     fn fluctuation_power(&self) -> f64;
     fn kinetic_energy(&self) -> f64;
     fn elastic_energy(&self) -> f64;
+    /// The energy the contacts dissipated since the start, by mechanism.
+    fn dissipation(&self) -> Dissipation;
     fn contact_count(&self) -> usize;
     fn volume_fraction(&self) -> f64;
     fn snapshot(&self) -> Snapshot;
@@ -181,6 +183,9 @@ impl<L: ContactLaw> Rve for Running<L> {
     }
     fn elastic_energy(&self) -> f64 {
         self.sys.elastic_energy()
+    }
+    fn dissipation(&self) -> Dissipation {
+        self.sys.dissipation()
     }
     fn contact_count(&self) -> usize {
         self.sys.contact_count()

@@ -1,21 +1,29 @@
 //! The force evaluation: each pair once into a per-pair array, then per-particle sums
-//! in a fixed order; the impulse corrections at touching and parting.
+//! in a fixed order; the impulse corrections at touching and parting; the energy the
+//! contacts dissipated, summed in blocks of pairs in a fixed order.
 
 use super::{chunk_len, System};
-use crate::contact::{ContactLaw, ContactState, PairForce};
+use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
+/// Pairs per block of the dissipation sums: each block is summed in pair order, the
+/// blocks in block order, whatever the number of threads (the parallel chunks are
+/// whole blocks), so the totals are bit-identical for any thread count.
+const BLOCK: usize = 256;
+
 impl<L: ContactLaw> System<L> {
     /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
-    /// (zero for the evaluation at set-up).
+    /// (zero for the evaluation at set-up, which dissipates nothing).
     ///
     /// With several threads the pairs are evaluated in parallel into `pair_force` and
     /// each particle then sums its own pairs in pair order. With one thread the same
     /// sums are made by scattering in pair order while evaluating, which adds to every
     /// particle in exactly the same order: bit-identical, one pass fewer.
     pub(super) fn compute_forces(&mut self, dt: f64) {
+        self.block_dissipation
+            .resize(self.pairs.len().div_ceil(BLOCK), Dissipation::default());
         let images = image_vectors(&self.cell);
         let ctx = PairContext {
             law: &self.law,
@@ -33,39 +41,53 @@ impl<L: ContactLaw> System<L> {
             w_pred: &self.w_pred,
             radius: &p.radius,
             inv_mass: &p.inv_mass,
+            half_dt: 0.5 * dt,
         };
         let nudged = if rayon::current_num_threads() == 1 {
             let (force, torque) = (&mut p.force, &mut p.torque);
             force.fill(Vector3::zeros());
             torque.fill(Vector3::zeros());
             let mut nudged = false;
-            for ((pair, o), nu) in self
+            for (((pairs, out), nudge), dis) in self
                 .pairs
-                .iter_mut()
-                .zip(&mut self.pair_force)
-                .zip(&mut self.pair_nudge)
+                .chunks_mut(BLOCK)
+                .zip(self.pair_force.chunks_mut(BLOCK))
+                .zip(self.pair_nudge.chunks_mut(BLOCK))
+                .zip(&mut self.block_dissipation)
             {
-                nudged |= ctx.evaluate(&kin, pair, o, nu);
-                let (i, j) = (pair.i as usize, pair.j as usize);
-                force[i] += o.force;
-                torque[i] += o.torque_i;
-                force[j] -= o.force;
-                torque[j] += o.torque_j;
+                let mut d = Dissipation::default();
+                for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                    nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
+                    let (i, j) = (pair.i as usize, pair.j as usize);
+                    force[i] += o.force;
+                    torque[i] += o.torque_i;
+                    force[j] -= o.force;
+                    torque[j] += o.torque_j;
+                }
+                *dis = d;
             }
             nudged
         } else {
-            let chunk = chunk_len(self.pairs.len());
+            let chunk = chunk_len(self.pairs.len()).next_multiple_of(BLOCK);
             let nudged = self
                 .pairs
                 .par_chunks_mut(chunk)
                 .zip(self.pair_force.par_chunks_mut(chunk))
                 .zip(self.pair_nudge.par_chunks_mut(chunk))
-                .map(|((pairs, out), nudge)| {
+                .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
+                .map(|(((pairs, out), nudge), dis)| {
                     let mut nudged = false;
-                    for ((pair, o), nu) in
-                        pairs.iter_mut().zip(out.iter_mut()).zip(nudge.iter_mut())
+                    for (((pairs, out), nudge), dis) in pairs
+                        .chunks_mut(BLOCK)
+                        .zip(out.chunks_mut(BLOCK))
+                        .zip(nudge.chunks_mut(BLOCK))
+                        .zip(dis)
                     {
-                        nudged |= ctx.evaluate(&kin, pair, o, nu);
+                        let mut d = Dissipation::default();
+                        for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                            nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
+                        }
+                        *dis = d;
                     }
                     nudged
                 })
@@ -102,6 +124,11 @@ impl<L: ContactLaw> System<L> {
         if nudged {
             self.apply_nudges();
         }
+        if dt > 0.0 {
+            for d in &self.block_dissipation {
+                self.dissipated += *d;
+            }
+        }
     }
 
     /// Move the particles by the position corrections of touching/parting pairs, and
@@ -131,6 +158,8 @@ pub(super) struct Kinematics<'a> {
     pub(super) w_pred: &'a [Vector3<f64>],
     pub(super) radius: &'a [f64],
     pub(super) inv_mass: &'a [f64],
+    /// Half the step the springs advance by (zero: the geometry of now).
+    pub(super) half_dt: f64,
 }
 
 /// What every pair evaluation of one step shares.
@@ -144,7 +173,7 @@ struct PairContext<'a, L> {
 
 impl<L: ContactLaw> PairContext<'_, L> {
     /// Evaluate one pair into `o` (and `nu`, the position correction at touching or
-    /// parting). Returns whether `nu` was set.
+    /// parting), adding what it dissipated to `d`. Returns whether `nu` was set.
     #[inline(always)]
     fn evaluate(
         &self,
@@ -152,6 +181,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         pair: &mut Pair<L::History>,
         o: &mut PairForce,
         nu: &mut Vector3<f64>,
+        d: &mut Dissipation,
     ) -> bool {
         let (law, dt) = (self.law, self.dt);
         let dt2 = dt * dt;
@@ -169,24 +199,31 @@ impl<L: ContactLaw> PairContext<'_, L> {
             let mut nudged = false;
             *o = if self.corrected && prev_d2 < touch * touch {
                 let theta = crossing(prev_d2, d2, touch);
-                let mut at_touch = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+                let mut at_touch = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
                 at_touch.overlap = 0.0;
                 let jump = self.jump(&at_touch, &pair.history);
                 *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
                 nudged = true;
-                scaled(&jump, theta - 0.5)
+                let correction = scaled(&jump, theta - 0.5);
+                d.viscous -= self.power(k, i, j, r, &correction) * dt;
+                correction
             } else {
                 PairForce::default()
             };
+            if prev_d2 < reach * reach {
+                // Parted during this step: the springs it held are dropped.
+                let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
+                law.release(&state, &mut pair.history, d);
+            }
             pair.history = Default::default();
             return nudged;
         }
-        let state = contact_state(k, &self.l, i, j, r, d2.sqrt(), touch);
+        let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
         if d2 >= touch * touch {
             // Apart but within the law's reach (only laws with a reach get here): the
             // long-range force alone; if the pair touched at the step before, the
             // touching jump ends inside this step, as in the parted branch.
-            let gap = law.interact_gap(&state, &mut pair.history);
+            let gap = law.interact_gap(&state, &mut pair.history, d);
             if !(self.corrected && prev_d2 < touch * touch) {
                 *o = gap;
                 return false;
@@ -196,37 +233,63 @@ impl<L: ContactLaw> PairContext<'_, L> {
             at_touch.overlap = 0.0;
             let jump = self.jump(&at_touch, &pair.history);
             *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
-            *o = add(&gap, &scaled(&jump, theta - 0.5));
+            let correction = scaled(&jump, theta - 0.5);
+            d.viscous -= self.power(k, i, j, r, &correction) * dt;
+            *o = add(&gap, &correction);
             return true;
         }
         if prev_d2 < touch * touch || prev_d2.is_nan() {
-            *o = law.interact(&state, &mut pair.history, dt);
+            *o = law.interact(&state, &mut pair.history, dt, d);
             return false;
         }
         // Touched a fraction θ of the step before t_{n+1}: springs have stretched over
         // θ dt only. With a jumping law the jump J acts from t_{n+1} − θ dt, not from
         // t_{n+1} − dt/2, and the position missed J/m (θ dt)²/2.
         let theta = crossing(d2, prev_d2, touch);
-        let f = law.interact(&state, &mut pair.history, theta * dt);
+        let before = pair.history;
+        let viscous_before = d.viscous;
+        let f = law.interact(&state, &mut pair.history, theta * dt, d);
         if !self.corrected {
             *o = f;
             return false;
         }
+        // The dashpots' force acts over the whole step, like every force of the
+        // leapfrog (the impulse correction below stands for the part before the
+        // touch), so they dissipate as over a whole step; the springs grew over θ dt.
+        let mut whole = Dissipation::default();
+        law.interact(&state, &mut before.clone(), dt, &mut whole);
+        d.viscous = viscous_before + whole.viscous;
         let mut at_touch = state;
         at_touch.overlap = 0.0;
         let jump = self.jump(&at_touch, &pair.history);
         *nu = jump.force * (0.5 * theta * theta * dt2);
-        *o = add(&f, &scaled(&jump, theta - 0.5));
+        let correction = scaled(&jump, theta - 0.5);
+        d.viscous -= self.power(k, i, j, r, &correction) * dt;
+        *o = add(&f, &correction);
         true
+    }
+
+    /// The power of a pair force on the pair's motion (fluctuation and affine,
+    /// predicted velocities): the jump of a law at touching is its dashpots, so the
+    /// work of its impulse correction is dissipated with them.
+    #[inline]
+    fn power(&self, k: &Kinematics, i: usize, j: usize, r: Vector3<f64>, f: &PairForce) -> f64 {
+        let rel = k.v_pred[i] - k.v_pred[j] + self.l * r;
+        f.force.dot(&rel) + f.torque_i.dot(&k.w_pred[i]) + f.torque_j.dot(&k.w_pred[j])
     }
 
     /// The force's jump at touching: the contact force at δ = 0⁺ less the long-range
     /// force at 0⁻ (zero for laws without reach, so the subtraction is exact), without
-    /// changing the history.
+    /// changing the history (a probe: it dissipates nothing).
     #[inline]
     fn jump(&self, at_touch: &ContactState, history: &L::History) -> PairForce {
-        let inside = self.law.interact(at_touch, &mut history.clone(), 0.0);
-        let outside = self.law.interact_gap(at_touch, &mut history.clone());
+        let scratch = &mut Dissipation::default();
+        let inside = self
+            .law
+            .interact(at_touch, &mut history.clone(), 0.0, scratch);
+        let outside = self
+            .law
+            .interact_gap(at_touch, &mut history.clone(), scratch);
         PairForce {
             force: inside.force - outside.force,
             torque_i: inside.torque_i - outside.torque_i,
@@ -239,36 +302,47 @@ impl<L: ContactLaw> PairContext<'_, L> {
 pub(super) fn contact_state(
     k: &Kinematics,
     l: &Matrix3<f64>,
-    i: usize,
-    j: usize,
+    (i, j): (usize, usize),
     r: Vector3<f64>,
     d: f64,
-    touch: f64,
+    distance_prev_sq: f64,
 ) -> ContactState {
     let n = r / d;
-    let overlap = touch - d;
     let (ri, rj) = (k.radius[i], k.radius[j]);
+    let overlap = ri + rj - d;
     let (ai, aj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     // The affine part L r does not depend on which periodic image of j touches i.
     let affine = l * r;
     let rel = k.v_pred[i] - k.v_pred[j] + affine;
     let rel_half = k.v[i] - k.v[j] + affine;
     let spin = k.w_pred[i] * ai + k.w_pred[j] * aj;
-    let spin_half = k.w[i] * ai + k.w[j] * aj;
     let rn = n.dot(&rel);
+    // The half-step velocities increment the springs over the step, so they take the
+    // geometry of the half step, r − (dt/2) ṙ to first order (normal and arms): with
+    // the geometry at the end of the step instead (LAMMPS' and MercuryDPM's choice) the
+    // work the springs receive lags the particles' by O(dt) per step, and a sticking
+    // packing's energy drifts at first order in dt (measured: rve/tests/energy.rs).
     let rn_half = n.dot(&rel_half);
+    let n_half = n - (rel_half - n * rn_half) * (k.half_dt / d);
+    let overlap_half = overlap + rn_half * k.half_dt;
+    let (ai_half, aj_half) = (ri - 0.5 * overlap_half, rj - 0.5 * overlap_half);
+    let spin_half = k.w[i] * ai_half + k.w[j] * aj_half;
+    let rn_mid = n_half.dot(&rel_half);
     ContactState {
         n,
         overlap,
         overlap_rate: -rn,
         vt: rel - n * rn + n.cross(&spin),
-        vt_half: rel_half - n * rn_half + n.cross(&spin_half),
+        vt_half: rel_half - n_half * rn_mid + n_half.cross(&spin_half),
+        n_half,
+        overlap_half,
         w_rel: k.w_pred[i] - k.w_pred[j],
         w_rel_half: k.w[i] - k.w[j],
         radius_i: ri,
         radius_j: rj,
         m_red: 1.0 / (k.inv_mass[i] + k.inv_mass[j]),
         r_eff: ri * rj / (ri + rj),
+        distance_prev_sq,
     }
 }
 

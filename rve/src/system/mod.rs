@@ -23,7 +23,7 @@ pub use erased::{Built, Law, Rve};
 pub use setup::{choose_time_step, Options, TimeStepPolicy, MIN_STEPS_PER_CONTACT};
 
 use crate::cell::{affine_map, Cell};
-use crate::contact::{ContactLaw, PairForce};
+use crate::contact::{ContactLaw, Dissipation, PairForce};
 use crate::error::EngineError;
 use crate::neighbor::Pair;
 use crate::particles::Particles;
@@ -71,6 +71,10 @@ pub struct System<L: ContactLaw> {
     incidence: Vec<u32>,
     v_pred: Vec<Vector3<f64>>,
     w_pred: Vec<Vector3<f64>>,
+    /// What the contacts dissipated during the last step, per block of pairs.
+    block_dissipation: Vec<Dissipation>,
+    /// What the contacts dissipated since the start.
+    dissipated: Dissipation,
     /// Reduced positions and cell at the last build, for the rebuild criterion.
     s_at_build: Vec<Vector3<f64>>,
     h_at_build_inv: Matrix3<f64>,
@@ -121,6 +125,8 @@ impl<L: ContactLaw> System<L> {
             incidence: Vec::new(),
             v_pred: vec![Vector3::zeros(); n],
             w_pred: vec![Vector3::zeros(); n],
+            block_dissipation: Vec::new(),
+            dissipated: Dissipation::default(),
             s_at_build: Vec::new(),
             h_at_build_inv: Matrix3::identity(),
         };

@@ -5,7 +5,7 @@
 
 use super::super::error::{check, positive, ContactError};
 use super::super::spec::{ClosedForm, Dashpot, LawSpec, MeanPair, Scale};
-use super::super::{ContactState, Part};
+use super::super::{ContactState, Dissipation, Part};
 use super::{NormalForce, NormalLaw};
 use serde::{Deserialize, Serialize};
 
@@ -62,10 +62,12 @@ impl Part for Hertz {
 
 impl NormalLaw for Hertz {
     #[inline(always)]
-    fn force(&self, s: &ContactState, _: &mut (), _dt: f64) -> NormalForce {
+    fn force(&self, s: &ContactState, _: &mut (), dt: f64, dis: &mut Dissipation) -> NormalForce {
         let d = s.overlap.max(0.0);
         let stiffness = 4.0 / 3.0 * self.e_star * (s.r_eff * d).sqrt();
-        let f = stiffness * d + self.damping * (s.m_red * stiffness).sqrt() * s.overlap_rate;
+        let dashpot = self.damping * (s.m_red * stiffness).sqrt() * s.overlap_rate;
+        let f = stiffness * d + dashpot;
+        dis.viscous += dashpot * s.overlap_rate * dt;
         NormalForce {
             force: f,
             friction_load: f.max(0.0),

@@ -28,7 +28,7 @@
 
 use super::super::error::{check, positive, ContactError};
 use super::super::spec::{ClosedForm, Dashpot, LawSpec, MeanPair, Scale};
-use super::super::{ContactState, Part};
+use super::super::{ContactState, Dissipation, Part};
 use super::{NormalForce, NormalLaw};
 use serde::{Deserialize, Serialize};
 
@@ -125,29 +125,54 @@ impl Hysteretic {
         let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
         (1.0 - self.k1 / k2) * h.max_overlap
     }
+
+    /// The energy f_hys stores at overlap `d` with history `h`: what unloading along the
+    /// current k2 line to zero force returns, ½ k2 (δ − δ0)². On the adhesive branch the
+    /// line through the current point is the reloading line, so the energy is continuous
+    /// there and goes to zero as the contact opens (δ0 → 0 with δ on that branch).
+    fn stored(&self, d: f64, r_eff: f64, h: &PlasticHistory) -> f64 {
+        if d <= 0.0 {
+            return 0.0;
+        }
+        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(r_eff));
+        let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
+        0.5 * k2 * (d - d0) * (d - d0)
+    }
+
+    /// The plastic work of a step that moved the history from `before` to `after`, at
+    /// the end of which f_hys = `f`: the work of f_hys over the step (trapezoid in δ,
+    /// as the leapfrog integrates it, from the overlap at the step before) less the
+    /// change of the energy it stores. On virgin loading with a constant k2 it is
+    /// (1 − k1/k2) ½ k1 (δ_b² − δ_a²), the triangle between the k1 and k2 lines.
+    pub fn plastic_work(
+        &self,
+        s: &ContactState,
+        before: &PlasticHistory,
+        after: &PlasticHistory,
+        f: f64,
+    ) -> f64 {
+        let prev = s.overlap_prev();
+        let mut at_prev = *s;
+        at_prev.overlap = prev;
+        let f_prev = if prev > 0.0 {
+            self.elastic_force(&at_prev, &mut before.clone())
+        } else {
+            0.0
+        };
+        0.5 * (f_prev + f) * (s.overlap - prev)
+            - (self.stored(s.overlap, s.r_eff, after) - self.stored(prev, s.r_eff, before))
+    }
 }
 
 impl Part for Hysteretic {
     type History = PlasticHistory;
 
     /// The energy recoverable by unloading along the current k2 line to zero force,
-    /// ½ k2 (δ − δ0)² (on the adhesive branch, the work to pull the pair apart along it,
-    /// ½ kc δ², counted negative: it is released, not stored, when the contact opens).
+    /// ½ k2 (δ − δ0)², plus the potential of the long-range attraction. The work of
+    /// pulling a pair apart along the adhesive branch is plastic work: reloading from
+    /// there follows a new k2 line, it does not give the work back.
     fn energy(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
-        let d = s.overlap;
-        let attraction = self.attraction_energy(d);
-        if d <= 0.0 {
-            return attraction;
-        }
-        let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
-        let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
-        let f = k2 * (d - d0);
-        attraction
-            + if f > -self.kc * d {
-                0.5 * k2 * (d - d0) * (d - d0)
-            } else {
-                -0.5 * self.kc * d * d
-            }
+        self.attraction_energy(s.overlap) + self.stored(s.overlap, s.r_eff, h)
     }
 
     fn jumps_at_touch(&self) -> bool {
@@ -157,9 +182,22 @@ impl Part for Hysteretic {
 
 impl NormalLaw for Hysteretic {
     #[inline(always)]
-    fn force(&self, s: &ContactState, h: &mut PlasticHistory, _dt: f64) -> NormalForce {
-        let f = self.elastic_force(s, h) - self.attraction;
-        let total = f + self.dashpot.of(s.m_red) * s.overlap_rate;
+    fn force(
+        &self,
+        s: &ContactState,
+        h: &mut PlasticHistory,
+        dt: f64,
+        d: &mut Dissipation,
+    ) -> NormalForce {
+        let before = *h;
+        let hys = self.elastic_force(s, h);
+        if *h != before && dt > 0.0 {
+            d.plastic += self.plastic_work(s, &before, h, hys);
+        }
+        let f = hys - self.attraction;
+        let dashpot = self.dashpot.of(s.m_red) * s.overlap_rate;
+        let total = f + dashpot;
+        d.viscous += dashpot * s.overlap_rate * dt;
         NormalForce {
             force: total,
             friction_load: (total + self.kc * s.overlap + self.attraction).max(0.0),

@@ -9,7 +9,7 @@
 
 use super::super::error::{check, positive, ContactError};
 use super::super::spec::{ClosedForm, Dashpot, LawSpec, MeanPair, Scale};
-use super::super::{ContactState, Part};
+use super::super::{ContactState, Dissipation, Part};
 use super::{NormalForce, NormalLaw};
 use serde::{Deserialize, Serialize};
 
@@ -87,7 +87,8 @@ impl Part for LinearSpringDashpot {
     type History = ();
 
     fn energy(&self, s: &ContactState, _: &()) -> f64 {
-        0.5 * self.k * s.overlap * s.overlap
+        let d = s.overlap.max(0.0);
+        0.5 * self.k * d * d
     }
 
     fn jumps_at_touch(&self) -> bool {
@@ -97,8 +98,10 @@ impl Part for LinearSpringDashpot {
 
 impl NormalLaw for LinearSpringDashpot {
     #[inline(always)]
-    fn force(&self, s: &ContactState, _: &mut (), _dt: f64) -> NormalForce {
-        let f = self.k * s.overlap + self.damping(s.m_red) * s.overlap_rate;
+    fn force(&self, s: &ContactState, _: &mut (), dt: f64, d: &mut Dissipation) -> NormalForce {
+        let dashpot = self.damping(s.m_red) * s.overlap_rate;
+        let f = self.k * s.overlap + dashpot;
+        d.viscous += dashpot * s.overlap_rate * dt;
         NormalForce {
             force: f,
             friction_load: f.max(0.0),

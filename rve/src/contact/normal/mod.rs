@@ -9,7 +9,7 @@ pub use hertz::{Hertz, HertzSpec};
 pub use linear::{LinearSpec, LinearSpringDashpot};
 
 use super::spec::{ClosedForm, MeanPair, Scale};
-use super::{ContactState, Part};
+use super::{ContactState, Dissipation, Part};
 
 /// The normal part's answer: the repulsive force magnitude along `n` and the load that
 /// limits friction (the normal force itself, or the force plus the adhesive part for
@@ -23,8 +23,15 @@ pub struct NormalForce {
 pub trait NormalLaw: Part {
     /// The normal force; `dt` is the time the history advances by (zero for an
     /// evaluation that must not change it, the fraction of a step spent in contact on
-    /// the step of touching).
-    fn force(&self, s: &ContactState, h: &mut Self::History, dt: f64) -> NormalForce;
+    /// the step of touching). What the dashpot and any plastic flow dissipated over
+    /// the step is added to `d`.
+    fn force(
+        &self,
+        s: &ContactState,
+        h: &mut Self::History,
+        dt: f64,
+        d: &mut Dissipation,
+    ) -> NormalForce;
 
     /// Binary collision duration at approach speed `speed`.
     fn contact_time(&self, m_red: f64, r_eff: f64, speed: f64) -> f64;

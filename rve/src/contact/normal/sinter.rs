@@ -23,7 +23,7 @@
 
 use super::super::error::{check, positive, ContactError};
 use super::super::spec::{ClosedForm, LawSpec, MeanPair, Scale};
-use super::super::{ContactState, Part};
+use super::super::{ContactState, Dissipation, Part};
 use super::hysteretic::{Hysteretic, HystereticSpec, PlasticHistory};
 use super::{NormalForce, NormalLaw};
 use serde::{Deserialize, Serialize};
@@ -75,15 +75,29 @@ impl Part for Sinter {
 
 impl NormalLaw for Sinter {
     #[inline(always)]
-    fn force(&self, s: &ContactState, h: &mut PlasticHistory, dt: f64) -> NormalForce {
+    fn force(
+        &self,
+        s: &ContactState,
+        h: &mut PlasticHistory,
+        dt: f64,
+        d: &mut Dissipation,
+    ) -> NormalForce {
         let law = &self.hysteretic;
+        let before = *h;
         let f = law.elastic_force(s, h);
         if f > 0.0 {
             // δ0 grows by f dt/η; with a constant k2, δ_max by that over (1 − k1/k2).
             let grown = f * dt / self.viscosity_at(self.temperature);
             h.max_overlap += grown / (1.0 - law.k1 / law.k2);
         }
-        let total = f + law.dashpot.of(s.m_red) * s.overlap_rate;
+        // The neck's growth releases the stored energy f Δδ0 = f² dt/η (viscous flow
+        // of the neck), counted with the hysteresis as plastic work.
+        if *h != before && dt > 0.0 {
+            d.plastic += law.plastic_work(s, &before, h, f);
+        }
+        let dashpot = law.dashpot.of(s.m_red) * s.overlap_rate;
+        let total = f + dashpot;
+        d.viscous += dashpot * s.overlap_rate * dt;
         NormalForce {
             force: total,
             friction_load: (total + law.kc * s.overlap).max(0.0),
@@ -198,12 +212,15 @@ mod tests {
             overlap_rate: 0.0,
             vt: Vector3::zeros(),
             vt_half: Vector3::zeros(),
+            n_half: Vector3::x(),
+            overlap_half: overlap,
             w_rel: Vector3::zeros(),
             w_rel_half: Vector3::zeros(),
             radius_i: 0.5,
             radius_j: 0.5,
             m_red: 0.5,
             r_eff: 0.25,
+            distance_prev_sq: f64::NAN,
         }
     }
 
@@ -230,16 +247,31 @@ mod tests {
             // First loading to the load on k1, then held there.
             let mut h = PlasticHistory::default();
             let start = load / k.k1;
-            law.force(&state(start), &mut h, 0.0);
+            law.force(&state(start), &mut h, 0.0, &mut Dissipation::default());
             let d0 = |h: &PlasticHistory| (1.0 - k.k1 / k.k2) * h.max_overlap;
             let before = d0(&h);
+            let mut dissipated = Dissipation::default();
+            let mut prev = start;
             for _ in 0..steps {
-                let f = law.force(&state(d0(&h) + load / k.k2), &mut h, dt).force;
+                let mut s = state(d0(&h) + load / k.k2);
+                s.distance_prev_sq = (1.0 - prev).powi(2);
+                prev = s.overlap;
+                let f = law.force(&s, &mut h, dt, &mut dissipated).force;
                 assert!((f - load).abs() < 1e-9 * load, "held at the load: {f}");
             }
             let grown = d0(&h) - before;
             let expected = load * dt * steps as f64 / law.viscosity_at(temperature);
             assert!((grown - expected).abs() < 1e-12 * expected.max(1e-300) + 1e-15);
+            // The neck's flow dissipates ∫ f dδ0 = f Δδ0; the growth taken after the
+            // step's force lags it by ½ k2 dδ0 per step (the step's work is
+            // f dδ0 − ½ k2 dδ0², 1.4e-3 of it when hot), which the check includes.
+            let step = load * dt / law.viscosity_at(temperature);
+            let work = load * grown * (1.0 - 0.5 * k.k2 * step / load);
+            assert!(
+                (dissipated.plastic - work).abs() < 1e-9 * work,
+                "{} vs {work}",
+                dissipated.plastic
+            );
             grown
         };
         let (cold, hot) = (grow(1000.0), grow(1200.0));

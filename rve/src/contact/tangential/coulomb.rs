@@ -8,7 +8,7 @@
 
 use super::super::error::{check, ContactError};
 use super::super::spec::{LawSpec, PartContext};
-use super::super::{ContactState, NormalForce, NormalLaw, Part};
+use super::super::{ContactState, Dissipation, NormalForce, NormalLaw, Part};
 use super::TangentialLaw;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -88,10 +88,11 @@ impl TangentialLaw for CoulombSpring {
         normal: &NormalForce,
         h: &mut SpringHistory,
         dt: f64,
+        d: &mut Dissipation,
     ) -> Vector3<f64> {
         let gamma = self.gamma + self.gamma_per_mass * s.m_red;
         let limits = (self.mu_static, self.mu_dynamic);
-        limited_spring(
+        let step = limited_spring(
             h,
             &s.n,
             &s.vt_half,
@@ -101,7 +102,10 @@ impl TangentialLaw for CoulombSpring {
             gamma,
             limits,
             normal.friction_load,
-        )
+        );
+        d.viscous += step.viscous;
+        d.sliding += step.slip;
+        step.force
     }
 
     /// Tangential restitution with a linear normal law, where a closed form exists:
@@ -225,10 +229,21 @@ impl LawSpec for CoulombSpec {
     }
 }
 
+/// The result of one step of [`limited_spring`].
+pub(crate) struct SpringStep {
+    pub force: Vector3<f64>,
+    /// Energy the dashpot dissipated, γ v·v dt.
+    pub viscous: f64,
+    /// Energy the Coulomb limit dissipated: the return of the trial spring ξ* to the
+    /// limit, ½ k (ξ_a + ξ_b)·(ξ* − ξ_b) — the work of the spring force (trapezoid over
+    /// the step) less the change of its energy; zero while it sticks.
+    pub slip: f64,
+}
+
 /// One step of a spring-dashpot in the tangent plane with a static/dynamic Coulomb
 /// limit (the lecture's algorithm), for sliding and rolling alike: `v_half` increments
 /// the spring, `v` drives the dashpot, `load` is the normal load the limits multiply.
-/// Returns the force; `h` keeps the spring and whether it slides.
+/// Returns the force and what it dissipated; `h` keeps the spring and whether it slides.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn limited_spring(
@@ -241,7 +256,7 @@ pub(crate) fn limited_spring(
     gamma: f64,
     (mu_static, mu_dynamic): (f64, f64),
     load: f64,
-) -> Vector3<f64> {
+) -> SpringStep {
     // 1. Rotate the spring into the current tangent plane, keeping its length
     //    (objectivity: a rigid rotation of the pair does not stretch it).
     let xi = h.spring;
@@ -252,23 +267,33 @@ pub(crate) fn limited_spring(
         proj *= (len2 / plen2).sqrt();
     }
     // The increment over this step, with the half-step velocity that also moved the
-    // positions, so the spring is the elongation at the end of the step.
-    let xi = proj + v_half * dt;
+    // positions, so the spring is the elongation at the end of the step; kept in the
+    // current tangent plane (the half-step velocity is tangent to the half-step one).
+    let xi = proj + (v_half - n * n.dot(v_half)) * dt;
     // 2. Test force.
     let f0 = -xi * k - v * gamma;
     let mu = if h.sliding { mu_dynamic } else { mu_static };
     let limit = mu * load;
     let f0n2 = f0.norm_squared();
+    let viscous = gamma * v.norm_squared() * dt;
     if f0n2 <= limit * limit {
         // 3. Stick.
         h.spring = xi;
         h.sliding = false;
-        f0
+        SpringStep {
+            force: f0,
+            viscous,
+            slip: 0.0,
+        }
     } else {
         // 4. Slide at the dynamic limit; reset the spring to match it.
         let ft = f0 * (mu_dynamic * load / f0n2.sqrt());
         h.spring = -(ft + v * gamma) / k;
         h.sliding = true;
-        ft
+        SpringStep {
+            force: ft,
+            viscous,
+            slip: 0.5 * k * (proj + h.spring).dot(&(xi - h.spring)),
+        }
     }
 }

@@ -7,18 +7,20 @@ pub use coulomb::{CoulombSpec, CoulombSpring, SpringHistory};
 
 use super::error::ContactError;
 use super::spec::{LawSpec, PartContext};
-use super::{ContactState, NormalForce, NormalLaw, Part};
+use super::{ContactState, Dissipation, NormalForce, NormalLaw, Part};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 pub trait TangentialLaw: Part {
-    /// Tangential force on i.
+    /// Tangential force on i; what its dashpot and sliding dissipated over the step is
+    /// added to `d`.
     fn force(
         &self,
         s: &ContactState,
         normal: &NormalForce,
         h: &mut Self::History,
         dt: f64,
+        d: &mut Dissipation,
     ) -> Vector3<f64>;
 
     /// Tangential restitution of a two-sphere collision with normal law `normal`, where
@@ -45,7 +47,14 @@ impl Part for Frictionless {
 
 impl TangentialLaw for Frictionless {
     #[inline(always)]
-    fn force(&self, _: &ContactState, _: &NormalForce, _: &mut (), _: f64) -> Vector3<f64> {
+    fn force(
+        &self,
+        _: &ContactState,
+        _: &NormalForce,
+        _: &mut (),
+        _: f64,
+        _: &mut Dissipation,
+    ) -> Vector3<f64> {
         Vector3::zeros()
     }
 }

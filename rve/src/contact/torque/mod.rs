@@ -6,18 +6,20 @@ pub mod torsion;
 
 use super::error::{check, ContactError};
 use super::spec::{LawSpec, PartContext};
-use super::{ContactState, NormalForce, Part};
+use super::{ContactState, Dissipation, NormalForce, Part};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 pub trait TorqueLaw: Part {
-    /// Torque on i from the contact (the torque on j is its negative).
+    /// Torque on i from the contact (the torque on j is its negative); what its dashpot
+    /// and Coulomb limit dissipated over the step is added to `d`.
     fn torque(
         &self,
         s: &ContactState,
         normal: &NormalForce,
         h: &mut Self::History,
         dt: f64,
+        d: &mut Dissipation,
     ) -> Vector3<f64>;
 }
 
@@ -32,7 +34,14 @@ impl Part for NoTorque {
 
 impl TorqueLaw for NoTorque {
     #[inline(always)]
-    fn torque(&self, _: &ContactState, _: &NormalForce, _: &mut (), _: f64) -> Vector3<f64> {
+    fn torque(
+        &self,
+        _: &ContactState,
+        _: &NormalForce,
+        _: &mut (),
+        _: f64,
+        _: &mut Dissipation,
+    ) -> Vector3<f64> {
         Vector3::zeros()
     }
 }

@@ -13,7 +13,7 @@
 use super::super::error::ContactError;
 use super::super::spec::{LawSpec, PartContext};
 use super::super::tangential::{limited_spring, SpringHistory};
-use super::super::{ContactState, NormalForce, Part};
+use super::super::{ContactState, Dissipation, NormalForce, Part};
 use super::{resistance_law, Resistance, ResistanceSpec, TorqueLaw};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -52,14 +52,15 @@ impl TorqueLaw for RollingSpring {
         normal: &NormalForce,
         h: &mut SpringHistory,
         dt: f64,
+        d: &mut Dissipation,
     ) -> Vector3<f64> {
         let r = &self.0;
         let a12 = s.a12();
-        let v_half = s.n.cross(&s.w_rel_half) * a12;
+        let v_half = s.n_half.cross(&s.w_rel_half) * s.a12_half();
         let v = s.n.cross(&s.w_rel) * a12;
         let limits = (r.mu, r.mu);
         let gamma = r.gamma_of(s.m_red);
-        let f = limited_spring(
+        let step = limited_spring(
             h,
             &s.n,
             &v_half,
@@ -70,6 +71,8 @@ impl TorqueLaw for RollingSpring {
             limits,
             normal.friction_load,
         );
-        -s.n.cross(&f) * a12
+        d.viscous += step.viscous;
+        d.rolling += step.slip;
+        -s.n.cross(&step.force) * a12
     }
 }

@@ -10,7 +10,7 @@
 
 use super::super::error::ContactError;
 use super::super::spec::{LawSpec, PartContext};
-use super::super::{ContactState, NormalForce, Part};
+use super::super::{ContactState, Dissipation, NormalForce, Part};
 use super::{resistance_law, Resistance, ResistanceSpec, TorqueLaw};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -56,14 +56,17 @@ impl TorqueLaw for TorsionSpring {
         normal: &NormalForce,
         h: &mut TwistHistory,
         dt: f64,
+        d: &mut Dissipation,
     ) -> Vector3<f64> {
         let r = &self.0;
         let a12 = s.a12();
-        let xi = h.spring + a12 * s.n.dot(&s.w_rel_half) * dt;
+        let before = h.spring;
+        let xi = before + s.a12_half() * s.n_half.dot(&s.w_rel_half) * dt;
         let v = a12 * s.n.dot(&s.w_rel);
         let gamma = r.gamma_of(s.m_red);
         let f0 = -r.k * xi - gamma * v;
         let limit = r.mu * normal.friction_load;
+        d.viscous += gamma * v * v * dt;
         let f = if f0.abs() <= limit {
             h.spring = xi;
             h.sliding = false;
@@ -72,6 +75,8 @@ impl TorqueLaw for TorsionSpring {
             let f = limit.copysign(f0);
             h.spring = -(f + gamma * v) / r.k;
             h.sliding = true;
+            // As for sliding: the spring's trapezoid work less its energy change.
+            d.torsion += 0.5 * r.k * (before + h.spring) * (xi - h.spring);
             f
         };
         s.n * (a12 * f)

@@ -1,0 +1,273 @@
+//! Energy bookkeeping with every law: in a closed periodic cell (no imposed
+//! deformation, so no input work) a dense, agitated packing keeps
+//! K + E + Σ D = K0 + E0, where K is the kinetic energy (translation and rotation), E
+//! the energy the contacts store ([`Rve::elastic_energy`]) and D the dissipation each
+//! part of the law reports by mechanism ([`Rve::dissipation`]): dashpots, plastic flow
+//! of the hysteretic and sintering laws, Coulomb sliding, rolling and torsion slip.
+//!
+//! Each channel is the part's own account (γ v² dt for a dashpot; the work of a
+//! Coulomb limit or a plastic branch over the step, trapezoid in the displacement as
+//! the leapfrog integrates it, less the change of the energy it stores), not the
+//! remainder of a balance, so the balance is a test: it closes to the integrator's
+//! O(dt²) (velocity Verlet; the branch switches of the hysteretic law and the slip
+//! onsets of the Coulomb limits are kinks where the trapezoid is first order in the
+//! step, but they are few). The test prints the relative error at t_c/50 (the
+//! default), t_c/200, t_c/800 and t_c/3200, and asserts convergence faster than first
+//! order (a factor > 6 per factor 4 in dt; second order is 16, measured 15–17 for all
+//! but the sintering law, whose neck grows after the force is taken, an O(f dt/η)
+//! lag: 29 then 7.7) and ≤ 1e-6 at t_c/3200 (measured 7e-8 … 5e-7).
+//!
+//! First order, and pinned below as known limitations: a linear normal dashpot with a
+//! Coulomb limit, the Hertz dashpot (∝ δ^{1/4} δ̇, unbounded derivative at touching),
+//! and the hysteretic law with k2(δ_max) (`plastic_flow_depth`), whose adhesive-branch
+//! reset of δ_max changes k2 under the contact (measured 1.6e-3, 3.7e-4, 9.1e-5,
+//! 2.3e-5 at t_c/50 … t_c/3200).
+
+use grainlaw_rve::cell::Cell;
+use grainlaw_rve::contact::normal::hysteretic::HystereticSpec;
+use grainlaw_rve::contact::normal::sinter::SinterSpec;
+use grainlaw_rve::contact::torque::rolling::RollingSpringSpec;
+use grainlaw_rve::contact::torque::torsion::TorsionSpringSpec;
+use grainlaw_rve::contact::torque::ResistanceSpec;
+use grainlaw_rve::contact::{
+    ContactSpec, CoulombSpec, Dissipation, HertzSpec, LinearSpec, MeanPair, NormalSpec,
+    RollingSpec, TangentialSpec, TorsionSpec,
+};
+use grainlaw_rve::particles::Particles;
+use grainlaw_rve::{Options, Rve, TimeStepPolicy};
+use nalgebra::Vector3;
+
+const R: f64 = 0.5;
+const DENSITY: f64 = 6.0 / std::f64::consts::PI; // m = 1 at r = R
+
+/// A uniform deviate from a fixed linear congruential sequence (the test needs the
+/// same packing every run, not good randomness).
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
+    fn vector(&mut self) -> Vector3<f64> {
+        Vector3::new(self.next(), self.next(), self.next())
+    }
+}
+
+/// 4×4×4 spheres of radii 0.45–0.55 on a cubic lattice of pitch 0.97 (overlaps of a
+/// few per cent, some pairs apart), jittered, with random velocities and spins: a
+/// dense packing whose contacts load, unload, slide, roll, open and close.
+fn agitated(spec: &ContactSpec, steps_per_contact: f64, speed: f64) -> Box<dyn Rve> {
+    let mut rng = Lcg(7);
+    let pitch = 0.97;
+    let mut p = Particles::default();
+    for ix in 0..4 {
+        for iy in 0..4 {
+            for iz in 0..4 {
+                let x = Vector3::new(ix as f64, iy as f64, iz as f64).add_scalar(0.5) * pitch
+                    + rng.vector() * 0.02;
+                p.push(x, R * (1.0 + 0.2 * rng.next()), DENSITY);
+            }
+        }
+    }
+    for k in 0..p.len() {
+        p.v[k] = rng.vector() * speed;
+        p.w[k] = rng.vector() * (2.0 * speed / R);
+    }
+    let side = 4.0 * pitch;
+    let cell = Cell::orthogonal(side, side, side).unwrap();
+    let options = Options {
+        time_step: TimeStepPolicy {
+            steps_per_contact,
+            ..TimeStepPolicy::default()
+        },
+        ..Options::default()
+    };
+    let pair = MeanPair::of_spheres(R, DENSITY);
+    spec.build(&pair).unwrap().system(p, cell, options).unwrap()
+}
+
+/// |K + E + Σ D − (K0 + E0)| / (K0 + E0) after `contact_times` t_c, and the
+/// dissipation by channel.
+fn balance(spec: &ContactSpec, steps_per_contact: f64, speed: f64) -> (f64, Dissipation) {
+    let mut sys = agitated(spec, steps_per_contact, speed);
+    let start = sys.kinetic_energy() + sys.elastic_energy();
+    let steps = (20.0 * steps_per_contact) as u64;
+    sys.run(steps).unwrap();
+    let d = sys.dissipation();
+    let end = sys.kinetic_energy() + sys.elastic_energy() + d.total();
+    ((end - start).abs() / start, d)
+}
+
+fn resistance(friction: f64) -> ResistanceSpec {
+    ResistanceSpec {
+        friction,
+        stiffness_ratio: 2.0 / 7.0,
+        damping_ratio: 0.3,
+    }
+}
+
+fn coulomb() -> TangentialSpec {
+    TangentialSpec::Coulomb(CoulombSpec {
+        friction: 0.4,
+        dynamic_friction: Some(0.3),
+        ..CoulombSpec::default()
+    })
+}
+
+/// Every normal law with the parts that dissipate through it.
+fn laws() -> Vec<(&'static str, ContactSpec, [bool; 5])> {
+    let full = |normal| ContactSpec {
+        normal,
+        tangential: coulomb(),
+        rolling: RollingSpec::Coulomb(RollingSpringSpec(resistance(0.05))),
+        torsion: TorsionSpec::Coulomb(TorsionSpringSpec(resistance(0.05))),
+    };
+    let hysteretic = HystereticSpec {
+        loading_stiffness: 5e4,
+        unloading_stiffness: 1e5,
+        adhesion_stiffness: 2e4,
+        plastic_flow_depth: None,
+        ..HystereticSpec::default()
+    };
+    vec![
+        (
+            "linear + coulomb + rolling + torsion",
+            full(NormalSpec::Linear(LinearSpec {
+                stiffness: Some(1e5),
+                restitution: Some(1.0),
+                ..LinearSpec::default()
+            })),
+            [false, false, true, true, true],
+        ),
+        (
+            "linear spring-dashpot",
+            ContactSpec {
+                normal: NormalSpec::Linear(LinearSpec {
+                    stiffness: Some(1e5),
+                    restitution: Some(0.7),
+                    ..LinearSpec::default()
+                }),
+                tangential: TangentialSpec::None(Default::default()),
+                ..ContactSpec::default()
+            },
+            [true, false, false, false, false],
+        ),
+        (
+            "hertz + coulomb",
+            ContactSpec {
+                normal: NormalSpec::Hertz(HertzSpec {
+                    youngs: 3e6,
+                    poisson: 0.3,
+                    restitution: 1.0,
+                }),
+                tangential: coulomb(),
+                ..ContactSpec::default()
+            },
+            [false, false, true, false, false],
+        ),
+        (
+            "hysteretic adhesive + coulomb + rolling + torsion",
+            full(NormalSpec::Hysteretic(hysteretic.clone())),
+            [false, true, true, true, true],
+        ),
+        (
+            "hysteretic with long-range attraction + coulomb",
+            ContactSpec {
+                normal: NormalSpec::Hysteretic(HystereticSpec {
+                    attraction_force: 50.0,
+                    attraction_range: 0.02,
+                    ..hysteretic
+                }),
+                tangential: coulomb(),
+                ..ContactSpec::default()
+            },
+            [false, true, true, false, false],
+        ),
+        (
+            "sinter + coulomb",
+            ContactSpec {
+                normal: NormalSpec::Sinter(SinterSpec {
+                    viscosity: 1e5,
+                    ..SinterSpec::default()
+                }),
+                tangential: coulomb(),
+                ..ContactSpec::default()
+            },
+            [false, true, true, false, false],
+        ),
+    ]
+}
+
+fn report(name: &str, spec: &ContactSpec) -> ([f64; 4], Dissipation) {
+    let mut errors = [0.0; 4];
+    let mut last = Dissipation::default();
+    for (e, n) in errors.iter_mut().zip([50.0, 200.0, 800.0, 3200.0]) {
+        (*e, last) = balance(spec, n, 3.0);
+    }
+    eprintln!(
+        "{name}: |K + E + D − (K0 + E0)| / (K0 + E0) = {:.2e} at t_c/50, {:.2e} at t_c/200, \
+         {:.2e} at t_c/800, {:.2e} at t_c/3200; dissipated {:?} ({:?})",
+        errors[0],
+        errors[1],
+        errors[2],
+        errors[3],
+        last.channels(),
+        Dissipation::NAMES
+    );
+    (errors, last)
+}
+
+#[test]
+fn the_energy_balance_closes_with_every_law() {
+    for (name, spec, active) in laws() {
+        let (errors, d) = report(name, &spec);
+        // Every part that can dissipate in this scene did: the channels are wired.
+        for ((channel, on), value) in Dissipation::NAMES.iter().zip(active).zip(d.channels()) {
+            if on {
+                assert!(value > 0.0, "{name}: {channel} = {value}");
+            } else {
+                assert_eq!(value, 0.0, "{name}: {channel}");
+            }
+        }
+        assert!(errors[3] <= 1e-6, "{name}: {:e} at t_c/3200", errors[3]);
+        for k in 0..2 {
+            assert!(
+                errors[k] > 6.0 * errors[k + 1] || errors[k] < 1e-8,
+                "{name}: faster than first order: {errors:?}"
+            );
+        }
+    }
+}
+
+/// Where the bookkeeping is only first order in dt: a linear normal dashpot together
+/// with a Coulomb limit (measured 2.2e-3, 4.8e-4, 1.1e-4, 2.9e-5 at t_c/50 … t_c/3200
+/// with a damped Coulomb spring). The force jumps at touching (the dashpots), and so
+/// does the Coulomb limit on a load that jumps with it; the impulse correction keeps
+/// the collision's velocities second order, but the split of that step's work between
+/// the dashpot and the limited spring is not. (The Hertz dashpot, ∝ δ^{1/4} δ̇, has an
+/// unbounded derivative at touching and is first order on its own: 8.4e-3 … 6.8e-5.)
+/// This test pins the figure so that a change shows; a known limitation, not a target.
+#[test]
+fn with_a_normal_dashpot_and_friction_the_balance_is_first_order() {
+    let spec = ContactSpec {
+        normal: NormalSpec::Linear(LinearSpec {
+            stiffness: Some(1e5),
+            restitution: Some(0.7),
+            ..LinearSpec::default()
+        }),
+        tangential: TangentialSpec::Coulomb(CoulombSpec {
+            friction: 0.4,
+            damping_ratio: 0.3,
+            ..CoulombSpec::default()
+        }),
+        ..ContactSpec::default()
+    };
+    let (errors, _) = report("linear dashpot + damped coulomb", &spec);
+    assert!(errors[3] <= 5e-5, "{errors:?}");
+    assert!(errors[1] > 2.5 * errors[3], "{errors:?}");
+}
