@@ -18,11 +18,11 @@ use crate::rattlers::{Network, RattlerRule};
 use crate::{Contact, Snapshot};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Everything the cell-averaged coarse graining reports for one snapshot.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Tensors {
     pub volume: f64,
     /// Contact part, whole (not symmetrised).
@@ -80,7 +80,7 @@ pub struct Tensors {
 /// LAMMPS' documentation prints different prefactors for the last three (15/6, 15/9);
 /// these are derived here from the distributions they fit, so that a distribution of
 /// that form is recovered exactly.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Anisotropies {
     pub normal_fabric: Matrix3<f64>,
     pub contact: Matrix3<f64>,

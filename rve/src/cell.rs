@@ -6,9 +6,10 @@
 //! which is what "riding the affine field" means.
 
 use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// A periodic cell. `h` holds the cell vectors as columns.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
     h: Matrix3<f64>,
     h_inv: Matrix3<f64>,

@@ -31,6 +31,9 @@ pub enum EngineError {
          keeps them together (adhesion above its sticking threshold) or is overdamped"
     )]
     NotSeparated { contact_times: u64 },
+    /// A checkpoint that cannot be restored (damaged, or of another law).
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
 }
 
 impl EngineError {

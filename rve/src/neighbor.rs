@@ -10,9 +10,10 @@
 use crate::cell::Cell;
 use nalgebra::Vector3;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// One neighbour pair: `r_ij = x_i − x_j − image[shift]`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Pair<H> {
     pub i: u32,
     pub j: u32,

@@ -2,9 +2,10 @@
 //! contiguous `f64` triples.
 
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 /// Polydisperse spheres. Velocities are fluctuations `v'` about the affine field `L x`.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Particles {
     /// Positions, Cartesian, unwrapped between neighbour-list rebuilds.
     pub x: Vec<Vector3<f64>>,

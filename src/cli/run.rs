@@ -1,10 +1,14 @@
 //! `grainlaw run SCENE.toml --out DIR`: an element test from a scene file, with a
 //! progress bar, writing the series (CSV, Parquet, NetCDF), a summary, VTK files and a
 //! plot. Ctrl-C ends the current stage at the next step and writes what was reached.
+//! A checkpoint (`checkpoint.bin`) is written at the end of every stage, every
+//! `--checkpoint-minutes` inside one, and at Ctrl-C/SIGTERM; `--resume` continues
+//! from it, bit for bit, a run that was interrupted or killed (SIGKILL included).
 
 use super::failure::{Failure, Kind, OrFail};
 use super::outdir::OutDir;
-use crate::driver::experiment::{Experiment, ProgressFn, Row, StageReport};
+use crate::driver::checkpoint::{self, Checkpointing, Position};
+use crate::driver::experiment::{Experiment, PrepProgress, ProgressFn, Row, StageReport};
 use crate::outputs::{atomically, plot, series};
 use crate::scene::Scene;
 use grainlaw_cg::invariants::{deviator, sym};
@@ -14,7 +18,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
@@ -29,6 +33,31 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Continue the run in --out from its checkpoint (`checkpoint.bin`), after Ctrl-C,
+    /// SIGTERM, SIGKILL or a crash: the outputs are those of the run uninterrupted.
+    #[arg(long)]
+    pub resume: bool,
+    /// Wall-time minutes between two checkpoints inside a stage (also written at the
+    /// end of every stage and at Ctrl-C/SIGTERM).
+    #[arg(long, default_value_t = Checkpoints::default().minutes)]
+    pub checkpoint_minutes: f64,
+}
+
+/// How a run checkpoints, and whether it resumes from the checkpoint in `--out`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Checkpoints {
+    /// Wall-time minutes between two checkpoints inside a stage.
+    pub minutes: f64,
+    pub resume: bool,
+}
+
+impl Default for Checkpoints {
+    fn default() -> Self {
+        Checkpoints {
+            minutes: 10.0,
+            resume: false,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -66,7 +95,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::bad_input(format!("{}: {e}", args.scene.display())))?;
     let scene = Scene::from_toml(&text)
         .map_err(|e| Failure::bad_input(format!("{}: {e}", args.scene.display())))?;
-    let outcome = run_scene(&scene, &args.out, args.quiet, args.threads)
+    let checkpoints = Checkpoints {
+        minutes: args.checkpoint_minutes,
+        resume: args.resume,
+    };
+    let outcome = run_scene_with(&scene, &args.out, args.quiet, args.threads, checkpoints)
         .map_err(|e| e.context(args.scene.display()))?;
     eprintln!(
         "grainlaw run: {} particles, {} steps, {} rows → {}{}",
@@ -81,17 +114,20 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
     );
     if outcome.interrupted {
-        return Err(interrupted(&args.out));
+        return Err(interrupted(&args.scene, &args.out));
     }
     Ok(())
 }
 
-fn interrupted(out: &Path) -> Failure {
+fn interrupted(scene: &Path, out: &Path) -> Failure {
     Failure::new(
         Kind::Interrupted,
         format!(
             "interrupted (Ctrl-C or SIGTERM); the outputs reached so far are in {} \
-             (\"interrupted\": true in summary.json)",
+             (\"interrupted\": true in summary.json); continue with: grainlaw run {} \
+             --out {} --resume",
+            out.display(),
+            scene.display(),
             out.display()
         ),
     )
@@ -99,7 +135,8 @@ fn interrupted(out: &Path) -> Failure {
 
 /// The files and folders a run writes into `--out`: an earlier run's are removed when
 /// a run starts, so the folder never mixes two runs.
-pub const OUTPUTS: [&str; 7] = [
+pub const OUTPUTS: [&str; 8] = [
+    checkpoint::FILE,
     "series.csv",
     "series.parquet",
     "series.nc",
@@ -122,14 +159,33 @@ pub struct Outcome {
 }
 
 /// Runs a validated scene into `out` (created once the set-up has succeeded, so a
-/// scene refused at set-up writes nothing).
+/// scene refused at set-up writes nothing), with the default checkpoints.
 pub fn run_scene(
     scene: &Scene,
     out: &Path,
     quiet: bool,
     threads: Option<usize>,
 ) -> Result<Outcome, Failure> {
+    run_scene_with(scene, out, quiet, threads, Checkpoints::default())
+}
+
+/// [`run_scene`] with the checkpoints' interval, or resuming from the checkpoint in
+/// `out`.
+pub fn run_scene_with(
+    scene: &Scene,
+    out: &Path,
+    quiet: bool,
+    threads: Option<usize>,
+    checkpoints: Checkpoints,
+) -> Result<Outcome, Failure> {
     scene.validate().or_fail(Kind::BadInput)?;
+    let m = checkpoints.minutes;
+    if !(m > 0.0 && m.is_finite()) {
+        return Err(Failure::bad_input(format!(
+            "--checkpoint-minutes: {m} (valid: > 0 and finite, e.g. 10; a checkpoint is \
+             also written at the end of every stage)"
+        )));
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(scene.threads))
         .build()
@@ -140,6 +196,7 @@ pub fn run_scene(
         out,
         quiet,
         threads,
+        checkpoints,
     };
     pool.install(|| runner.run())
 }
@@ -149,6 +206,7 @@ struct Runner<'a> {
     out: &'a Path,
     quiet: bool,
     threads: usize,
+    checkpoints: Checkpoints,
 }
 
 impl Runner<'_> {
@@ -157,15 +215,35 @@ impl Runner<'_> {
         let stop = stop_flag();
         let mut exp = Experiment::new(self.scene, stop.clone()).or_fail(Kind::BadInput)?;
         // Claimed before the first step: a read-only or busy folder fails now, not
-        // after the simulation.
-        let (_claim, removed) = OutDir::claim(self.out, &OUTPUTS)?;
-        if !removed.is_empty() {
+        // after the simulation. A resumed run keeps what the run it continues wrote.
+        let resume = self.checkpoints.resume;
+        let earlier: &[&str] = if resume { &[] } else { &OUTPUTS };
+        let (_claim, removed) = OutDir::claim(self.out, earlier)?;
+        if !removed.is_empty() && !resume {
             eprintln!(
                 "note: removed {} file(s) of an earlier run in {}",
                 removed.len(),
                 self.out.display()
             );
         }
+        let path = self.out.join(checkpoint::FILE);
+        let from = if resume {
+            let (saved, engine) = checkpoint::read(&path, checkpoint::scene_hash(self.scene))
+                .or_fail(Kind::BadInput)?;
+            exp.restore(&saved.at, saved.driver, &engine)
+                .map_err(|e| Failure::bad_input(format!("--resume: {}: {e}", path.display())))?;
+            eprintln!(
+                "note: resuming from {} ({}, step {})",
+                path.display(),
+                saved.at.describe(),
+                exp.sys.counters().steps
+            );
+            Some(saved.at)
+        } else {
+            None
+        };
+        let every = Duration::from_secs_f64(60.0 * self.checkpoints.minutes);
+        exp.checkpoint = Some(Checkpointing::new(path.clone(), every, self.scene));
         let bar = if self.quiet {
             ProgressBar::hidden()
         } else {
@@ -192,7 +270,7 @@ impl Runner<'_> {
                 .map_err(|e| Failure::io(format!("{}: {e}", dir.display())))?;
             exp.vtk = Some((dir, per.max(1)));
         }
-        let result = self.simulate(&mut exp, &mut progress, started);
+        let result = self.simulate(&mut exp, &mut progress, started, from);
         bar.finish_and_clear();
         let interrupted = stop.load(std::sync::atomic::Ordering::Relaxed);
         // Whatever happened, keep what was reached.
@@ -201,6 +279,15 @@ impl Runner<'_> {
             eprintln!("warning: {w}");
         }
         result?;
+        if !interrupted {
+            // Finished: nothing is left to resume.
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(Failure::io(format!("{}: {e}", path.display())))
+                }
+                _ => {}
+            }
+        }
         Ok(Outcome {
             particles: exp.sys.particles().len(),
             steps: exp.sys.counters().steps,
@@ -213,51 +300,41 @@ impl Runner<'_> {
         })
     }
 
-    /// The preparation, then the stages while nothing stops them. A failed step
-    /// leaves a report of its stage (`"failed: …"`) for the summary.
+    /// The preparation, then the stages while nothing stops them, from the start or
+    /// from where a checkpoint stands (`from`). A failed step leaves a report of its
+    /// stage (`"failed: …"`) for the summary.
     fn simulate(
         &self,
         exp: &mut Experiment,
         progress: &mut ProgressFn,
         started: Instant,
+        from: Option<Position>,
     ) -> Result<(), Failure> {
-        let prep = &self.scene.preparation;
-        let target = match (prep.pressure, prep.volume_fraction) {
-            (Some(p), _) => format!("pressure = {p:e}"),
-            (_, Some(phi)) => format!("volume_fraction = {phi}"),
-            _ => String::new(),
+        let fresh = from.is_none();
+        let (first, mut inside) = match from {
+            None => (0, None),
+            Some(Position::Preparation(st)) => {
+                if !self.prepare(exp, progress, Some(st))? {
+                    return Ok(());
+                }
+                (0, None)
+            }
+            Some(Position::Stage { index, progress }) => (index, Some(progress)),
+            Some(Position::Before(k)) => (k, None),
         };
-        let steps0 = exp.sys.counters().steps;
-        if let Err(e) = exp.prepare(progress) {
-            let steps = exp.sys.counters().steps - steps0;
-            exp.stages
-                .push(StageReport::failed("preparation", steps, &e));
-            return Err(Failure::numerical(format!("preparation ({target}): {e}")));
-        }
-        let saved = self.out.join("prepared.data");
-        let data = exp.packing().to_lammps_data();
-        atomically(&saved, |tmp| {
-            std::fs::write(tmp, &data).map_err(|e| e.to_string())
-        })
-        .or_fail(Kind::Io)?;
-        let report = &exp.stages[exp.stages.len() - 1];
-        if exp.stopped() {
+        if fresh && !self.prepare(exp, progress, None)? {
             return Ok(());
         }
-        if !report.is_equilibrium() && !prep.allow_unconverged {
-            return Err(Failure::new(
-                Kind::Unprepared,
-                format!(
-                    "the preparation ({target}) did not reach static equilibrium: {}; \
-                     the stages were not run (raise preparation.max_time, or set \
-                     preparation.allow_unconverged = true to run them anyway)",
-                    report.end
-                ),
-            ));
+        if first == 0 && inside.is_none() {
+            self.check_prepared(exp)?;
         }
-        for k in 0..self.scene.stages.len() {
+        for k in first..self.scene.stages.len() {
             let steps0 = exp.sys.counters().steps;
-            if let Err(e) = exp.run_stage(k, progress) {
+            let result = match inside.take() {
+                Some(st) => exp.continue_stage(k, st, progress),
+                None => exp.run_stage(k, progress),
+            };
+            if let Err(e) = result {
                 let label = exp.stage_label(k);
                 let steps = exp.sys.counters().steps - steps0;
                 exp.stages.push(StageReport::failed(&label, steps, &e));
@@ -266,12 +343,83 @@ impl Runner<'_> {
                 if let Some(e) = s.strain {
                     what += &format!(", strain = {e}");
                 }
-                return Err(Failure::numerical(format!("{label} ({what}): {e}")));
+                return Err(failure(exp, format!("{label} ({what}): {e}")));
+            }
+            // An interrupted stage wrote its checkpoint inside it, where it stopped.
+            if !exp.stages.last().is_some_and(StageReport::is_interrupted) {
+                exp.save_checkpoint(Position::Before(k + 1))
+                    .or_fail(Kind::Io)?;
             }
             self.write_outputs(exp, started, false)?;
             if exp.stopped() {
                 break;
             }
+        }
+        Ok(())
+    }
+
+    /// The preparation, from its start or from a checkpoint's state, and the prepared
+    /// packing saved; false when Ctrl-C or SIGTERM stopped the run.
+    fn prepare(
+        &self,
+        exp: &mut Experiment,
+        progress: &mut ProgressFn,
+        from: Option<PrepProgress>,
+    ) -> Result<bool, Failure> {
+        let result = match from {
+            Some(st) => exp.continue_preparation(st, progress),
+            None => exp.prepare(progress),
+        };
+        if let Err(e) = result {
+            // The preparation starts at step 0.
+            let steps = exp.sys.counters().steps;
+            exp.stages
+                .push(StageReport::failed("preparation", steps, &e));
+            return Err(failure(
+                exp,
+                format!("preparation ({}): {e}", self.preparation_target()),
+            ));
+        }
+        let saved = self.out.join("prepared.data");
+        let data = exp.packing().to_lammps_data();
+        atomically(&saved, |tmp| {
+            std::fs::write(tmp, &data).map_err(|e| e.to_string())
+        })
+        .or_fail(Kind::Io)?;
+        if exp.stages.last().is_some_and(StageReport::is_interrupted) {
+            return Ok(false);
+        }
+        exp.save_checkpoint(Position::Before(0)).or_fail(Kind::Io)?;
+        Ok(!exp.stopped())
+    }
+
+    fn preparation_target(&self) -> String {
+        let prep = &self.scene.preparation;
+        match (prep.pressure, prep.volume_fraction) {
+            (Some(p), _) => format!("pressure = {p:e}"),
+            (_, Some(phi)) => format!("volume_fraction = {phi}"),
+            _ => String::new(),
+        }
+    }
+
+    /// The stages run on a packing in static equilibrium, or on purpose on another.
+    fn check_prepared(&self, exp: &Experiment) -> Result<(), Failure> {
+        let report = exp
+            .stages
+            .iter()
+            .find(|r| r.name == "preparation")
+            .ok_or_else(|| Failure::numerical("the preparation left no report"))?;
+        if !report.is_equilibrium() && !self.scene.preparation.allow_unconverged {
+            return Err(Failure::new(
+                Kind::Unprepared,
+                format!(
+                    "the preparation ({}) did not reach static equilibrium: {}; \
+                     the stages were not run (raise preparation.max_time, or set \
+                     preparation.allow_unconverged = true to run them anyway)",
+                    self.preparation_target(),
+                    report.end
+                ),
+            ));
         }
         Ok(())
     }
@@ -329,6 +477,15 @@ impl Runner<'_> {
         atomically(&path, |tmp| {
             std::fs::write(tmp, &json).map_err(|e| e.to_string())
         })
+    }
+}
+
+/// A failed preparation or stage: an I/O failure when writing a checkpoint failed,
+/// else a numerical one.
+fn failure(exp: &Experiment, message: String) -> Failure {
+    match exp.checkpoint.as_ref().and_then(|c| c.failed.as_ref()) {
+        Some(_) => Failure::io(message),
+        None => Failure::numerical(message),
     }
 }
 

@@ -5,12 +5,13 @@
 
 use crate::scene::{Component, Direction, Path, Stage};
 use nalgebra::{Matrix3, SymmetricEigen};
+use serde::{Deserialize, Serialize};
 
 /// The six slots (row, column) of the velocity gradient, in the order of every table.
 pub use grainlaw_cg::invariants::INDICES as SLOTS;
 
 /// Resolved control of one slot: a rate in 1/time, or a stress target.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Ctl {
     Rate(f64),
     Stress(f64),
@@ -28,6 +29,7 @@ pub fn log_strain(f: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 /// The controls of a stage and the slot whose integrated rate is its driving strain.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StageControl {
     pub slots: [Ctl; 6],
     pub drive: Option<usize>,
@@ -148,6 +150,10 @@ pub fn stage_control(stage: &Stage, rate: f64, stress: &Matrix3<f64>, t_c: f64) 
 /// crosses zero (a cohesive sample unloaded and pulled), is driven by the same error.
 /// M is floored at the affine modulus of a network with C = 4, so a sample whose
 /// contacts open on the way to failure keeps a finite, conservative gain.
+///
+/// Its whole state (the integral above all) is kept in a checkpoint: a servo started
+/// afresh on resume would not continue the run bit for bit.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Servo {
     pub modulus: f64,
     pub tau: f64,

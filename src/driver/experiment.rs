@@ -1,7 +1,8 @@
 //! The element-test driver: preparation and stages of a scene on one RVE, with mixed
 //! control and energy bookkeeping, recording the series rows.
 
-use super::control::{log_strain, stage_control, Ctl, Servo, SLOTS};
+use super::checkpoint::{self, Checkpointing, Position, Saved};
+use super::control::{log_strain, stage_control, Ctl, Servo, StageControl, SLOTS};
 use super::network::{law_temperature, Network, PlasticReadout};
 use crate::scene::generate::random_packing;
 use crate::scene::{largest_principal, Condition, Observed, Scene, Stage};
@@ -11,7 +12,7 @@ use grainlaw_rve::contact::Dissipation;
 use grainlaw_rve::packing::Packing;
 use grainlaw_rve::{Options, Rve, TimeStepPolicy};
 use nalgebra::Matrix3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -20,7 +21,7 @@ use std::sync::Arc;
 pub const QUASI_STATIC_INERTIAL_NUMBER: f64 = 1e-3;
 
 /// One reported state.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub stage: usize,
     pub step: u64,
@@ -53,7 +54,7 @@ pub struct Row {
 }
 
 /// The state at the end of a stage (or of the preparation).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct After {
     pub volume_fraction: f64,
     /// 2 N_c/N.
@@ -79,7 +80,7 @@ impl After {
 }
 
 /// How a stage ended.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StageReport {
     pub name: String,
     pub steps: u64,
@@ -87,7 +88,7 @@ pub struct StageReport {
     pub max_inertial_number: f64,
     /// Per stress-controlled component (xx … xy): the largest |σ − σ*| over the
     /// stage's rows after its first tenth, relative to max(|σ*|, p).
-    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
     pub stress_tracking_error: BTreeMap<String, f64>,
     /// The state the stage left (None: the stage failed).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -132,6 +133,11 @@ impl StageReport {
     pub fn is_equilibrium(&self) -> bool {
         self.end == EQUILIBRIUM
     }
+
+    /// Whether Ctrl-C or SIGTERM ended it (the preparation's end says more after it).
+    pub fn is_interrupted(&self) -> bool {
+        self.end == "interrupted" || self.end.starts_with("interrupted (")
+    }
 }
 
 /// Progress: (stage label, fraction done or None, driving strain).
@@ -163,6 +169,78 @@ pub struct Experiment {
     /// The law's temperature now (a stage may set it), if it has one.
     temperature: Option<f64>,
     plastic: Option<PlasticReadout>,
+    /// Checkpoints for `--resume` (None: none written).
+    pub checkpoint: Option<Checkpointing>,
+}
+
+/// The driver's part of a checkpoint: every field of an [`Experiment`] that the run
+/// changes (the scene, the stop flag, the outputs' folder and the plastic readout come
+/// from the scene and the command again).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DriverState {
+    mean_diameter: f64,
+    stress_contact: Matrix3<f64>,
+    stress_kinetic: Matrix3<f64>,
+    fluctuation_power: f64,
+    input_work: f64,
+    contact_work: f64,
+    elastic_reference: f64,
+    kinetic_reference: f64,
+    dissipation_reference: Dissipation,
+    integrated: [f64; 6],
+    rows: Vec<Row>,
+    warnings: Vec<String>,
+    stages: Vec<StageReport>,
+    vtk_frames: usize,
+    rows_in_stage: u64,
+    temperature: Option<f64>,
+}
+
+/// The preparation loop's own state between two steps.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PrepProgress {
+    servo: Servo,
+    /// Holding the volume and relaxing (not compressing).
+    holding: bool,
+    steps: u64,
+    /// φ at the start, for the progress bar.
+    phi0: f64,
+}
+
+impl PrepProgress {
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
+/// A stage loop's own state between two steps: the controls as resolved at the
+/// stage's start (a triaxial stage's lateral stress is the stress it started from),
+/// the servo, the cycle's direction, and what the report gathers along the way.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StageProgress {
+    control: StageControl,
+    servo: Servo,
+    /// The controls now (a cyclic stage reverses the rates).
+    slots: [Ctl; 6],
+    start_time: f64,
+    steps: u64,
+    sign: f64,
+    reversals: u32,
+    max_inertial: f64,
+    tracking: [f64; 6],
+    tracking_intact: [f64; 6],
+    intact_rows: u64,
+    peak_tension: (f64, f64),
+    until_peak: f64,
+    strain_at_failure: Option<f64>,
+    settled_at: Option<f64>,
+    transit: bool,
+}
+
+impl StageProgress {
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
 }
 
 impl Experiment {
@@ -216,6 +294,7 @@ impl Experiment {
             rows_in_stage: 0,
             temperature: law_temperature(&scene.contact.normal),
             plastic: PlasticReadout::of(&scene.contact.normal),
+            checkpoint: None,
         };
         e.refresh();
         Ok(e)
@@ -353,36 +432,159 @@ impl Experiment {
         self.stop.load(Ordering::Relaxed)
     }
 
+    /// The driver's part of a checkpoint.
+    fn driver_state(&self) -> DriverState {
+        DriverState {
+            mean_diameter: self.mean_diameter,
+            stress_contact: self.stress_contact,
+            stress_kinetic: self.stress_kinetic,
+            fluctuation_power: self.fluctuation_power,
+            input_work: self.input_work,
+            contact_work: self.contact_work,
+            elastic_reference: self.elastic_reference,
+            kinetic_reference: self.kinetic_reference,
+            dissipation_reference: self.dissipation_reference,
+            integrated: self.integrated,
+            rows: self.rows.clone(),
+            warnings: self.warnings.clone(),
+            stages: self.stages.clone(),
+            vtk_frames: self.vtk_frames,
+            rows_in_stage: self.rows_in_stage,
+            temperature: self.temperature,
+        }
+    }
+
+    /// Writes the checkpoint of the run standing at `at` (if checkpoints are on). A
+    /// failed write stops the run (the reason stays in [`Checkpointing::failed`]).
+    pub fn save_checkpoint(&mut self, at: Position) -> Result<(), String> {
+        let Some(c) = &self.checkpoint else {
+            return Ok(());
+        };
+        let saved = Saved {
+            grainlaw_version: env!("CARGO_PKG_VERSION").to_string(),
+            scene_hash: c.scene_hash,
+            at,
+            driver: self.driver_state(),
+        };
+        let result = checkpoint::encode(&saved, &self.sys.checkpoint())
+            .and_then(|bytes| checkpoint::write(&c.path, &bytes));
+        let c = self.checkpoint.as_mut().expect("checked above");
+        c.last = std::time::Instant::now();
+        result.map_err(|e| {
+            c.failed = Some(e.clone());
+            format!("writing the checkpoint failed: {e}")
+        })
+    }
+
+    /// A checkpoint at `at` if the interval has passed since the last one. Called
+    /// between two steps: the state is then the one the next step starts from.
+    fn periodic_checkpoint(&mut self, at: impl FnOnce() -> Position) -> Result<(), String> {
+        match &self.checkpoint {
+            Some(c) if c.last.elapsed() >= c.every => self.save_checkpoint(at()),
+            _ => Ok(()),
+        }
+    }
+
+    /// Takes the state of a checkpoint written at `at`: the engine's, the driver's,
+    /// and the law's coefficients as the preparation or the stages up to `at` set them
+    /// (they are set again, in the same order, on the law as built).
+    pub fn restore(
+        &mut self,
+        at: &Position,
+        driver: DriverState,
+        engine: &[u8],
+    ) -> Result<(), String> {
+        let stages = self.scene.stages.len();
+        let (inside, done) = match at {
+            Position::Preparation(_) => (None, 0),
+            Position::Stage { index, .. } => (Some(*index), *index + 1),
+            Position::Before(k) => (None, *k),
+        };
+        if inside.is_some_and(|k| k >= stages) || done > stages {
+            return Err(format!(
+                "the checkpoint stands {}, but the scene has {stages} stage(s)",
+                at.describe()
+            ));
+        }
+        self.sys.restore(engine).map_err(|e| e.to_string())?;
+        if let Position::Preparation(_) = at {
+            self.preparation_law()?;
+        } else {
+            self.sys.reset_law();
+            self.temperature = law_temperature(&self.scene.contact.normal);
+            for k in 0..done {
+                self.stage_law(k)?;
+            }
+        }
+        let d = driver;
+        self.mean_diameter = d.mean_diameter;
+        self.stress_contact = d.stress_contact;
+        self.stress_kinetic = d.stress_kinetic;
+        self.fluctuation_power = d.fluctuation_power;
+        self.input_work = d.input_work;
+        self.contact_work = d.contact_work;
+        self.elastic_reference = d.elastic_reference;
+        self.kinetic_reference = d.kinetic_reference;
+        self.dissipation_reference = d.dissipation_reference;
+        self.integrated = d.integrated;
+        self.rows = d.rows;
+        self.warnings = d.warnings;
+        self.stages = d.stages;
+        self.vtk_frames = d.vtk_frames;
+        self.rows_in_stage = d.rows_in_stage;
+        self.temperature = d.temperature;
+        Ok(())
+    }
+
     /// Isotropic compression to the target pressure (servo) or volume fraction (fixed
     /// rate), then relaxation to static equilibrium: kinetic/elastic energy below the
     /// criterion and p within tolerance of its target. Background damping, if set,
     /// acts only here.
     pub fn prepare(&mut self, progress: &mut ProgressFn) -> Result<(), String> {
-        let prep = self.scene.preparation.clone();
-        // The preparation's friction, also when a state that was tested is prepared again.
+        self.preparation_law()?;
+        let rate = self.scene.preparation.rate / self.t_c();
+        let st = PrepProgress {
+            servo: self.servo(rate),
+            holding: false,
+            steps: 0,
+            phi0: self.sys.volume_fraction(),
+        };
+        self.continue_preparation(st, progress)
+    }
+
+    /// The preparation's friction, also when a state that was tested is prepared again.
+    fn preparation_law(&mut self) -> Result<(), String> {
         self.sys.reset_law();
         self.temperature = law_temperature(&self.scene.contact.normal);
-        if prep.friction > 0.0 || self.has_friction() {
-            self.set_coefficient("tangential", "friction", prep.friction)?;
+        let friction = self.scene.preparation.friction;
+        if friction > 0.0 || self.has_friction() {
+            self.set_coefficient("tangential", "friction", friction)?;
         }
+        Ok(())
+    }
+
+    /// The preparation from `st` on: from its start ([`Experiment::prepare`]) or from
+    /// a checkpoint's state.
+    pub fn continue_preparation(
+        &mut self,
+        mut st: PrepProgress,
+        progress: &mut ProgressFn,
+    ) -> Result<(), String> {
+        let prep = self.scene.preparation.clone();
         let t_c = self.t_c();
         let rate = prep.rate / t_c;
-        let mut servo = self.servo(rate);
         let damping = (-prep.background_damping / t_c * self.sys.dt()).exp();
         let max_steps = (prep.max_time * t_c / self.sys.dt()) as u64;
         // Compress (servo to p, or fixed rate to φ), then hold the volume and relax;
         // back to compressing if relaxing moved p out of tolerance.
-        let mut holding = false;
-        let mut steps = 0u64;
         let mut end = EQUILIBRIUM.to_string();
-        let phi0 = self.sys.volume_fraction();
         loop {
-            let slots = match (prep.pressure, holding) {
+            let slots = match (prep.pressure, st.holding) {
                 (_, true) => [Ctl::Rate(0.0); 6],
                 (Some(p), false) => {
                     // Slow down near the target: jamming stiffens the packing abruptly.
                     let e = (mean_stress(&self.stress()) - p).abs() / p;
-                    servo.rate_max = rate * e.clamp(0.02, 1.0);
+                    st.servo.rate_max = rate * e.clamp(0.02, 1.0);
                     let c = Ctl::Stress(-p);
                     [c, c, c, Ctl::Rate(0.0), Ctl::Rate(0.0), Ctl::Rate(0.0)]
                 }
@@ -391,56 +593,63 @@ impl Experiment {
                     [c, c, c, Ctl::Rate(0.0), Ctl::Rate(0.0), Ctl::Rate(0.0)]
                 }
             };
-            self.advance(&slots, &mut servo)?;
+            self.advance(&slots, &mut st.servo)?;
             self.damp(damping);
-            steps += 1;
-            if steps % 100 != 0 {
-                continue;
-            }
-            let phi = self.sys.volume_fraction();
-            let p = mean_stress(&self.stress());
-            let elastic = self.sys.elastic_energy();
-            let ratio = if elastic > 0.0 {
-                self.sys.kinetic_energy() / elastic
-            } else {
-                f64::INFINITY
-            };
-            let fraction = match (prep.pressure, prep.volume_fraction) {
-                (Some(target), _) => (p / target).clamp(0.0, 1.0),
-                (_, Some(target)) => ((phi - phi0) / (target - phi0)).clamp(0.0, 1.0),
-                _ => 0.0,
-            };
-            progress("preparation", Some(fraction), phi);
-            let on_target = match (prep.pressure, prep.volume_fraction) {
-                (Some(target), _) => (p - target).abs() <= prep.pressure_tolerance * target,
-                (_, Some(target)) => phi >= target,
-                _ => true,
-            };
-            // Far off target while holding (the packing relaxed away from it): compress
-            // again rather than wait for an equilibrium that is not the wanted one.
-            let far = match prep.pressure {
-                Some(target) => (p - target).abs() > 5.0 * prep.pressure_tolerance * target,
-                None => false,
-            };
-            if !holding && on_target {
-                holding = true;
-            } else if holding && (far || ratio < prep.kinetic_ratio) {
-                if on_target {
+            st.steps += 1;
+            if st.steps % 100 == 0 {
+                let phi = self.sys.volume_fraction();
+                let p = mean_stress(&self.stress());
+                let elastic = self.sys.elastic_energy();
+                let ratio = if elastic > 0.0 {
+                    self.sys.kinetic_energy() / elastic
+                } else {
+                    f64::INFINITY
+                };
+                let fraction = match (prep.pressure, prep.volume_fraction) {
+                    (Some(target), _) => (p / target).clamp(0.0, 1.0),
+                    (_, Some(target)) => ((phi - st.phi0) / (target - st.phi0)).clamp(0.0, 1.0),
+                    _ => 0.0,
+                };
+                progress("preparation", Some(fraction), phi);
+                let on_target = match (prep.pressure, prep.volume_fraction) {
+                    (Some(target), _) => (p - target).abs() <= prep.pressure_tolerance * target,
+                    (_, Some(target)) => phi >= target,
+                    _ => true,
+                };
+                // Far off target while holding (the packing relaxed away from it):
+                // compress again rather than wait for an equilibrium that is not the
+                // wanted one.
+                let far = match prep.pressure {
+                    Some(target) => (p - target).abs() > 5.0 * prep.pressure_tolerance * target,
+                    None => false,
+                };
+                if !st.holding && on_target {
+                    st.holding = true;
+                } else if st.holding && (far || ratio < prep.kinetic_ratio) {
+                    if on_target {
+                        break;
+                    }
+                    st.holding = false;
+                }
+                let steps = st.steps;
+                if steps >= max_steps || self.stopped() {
+                    if steps < max_steps {
+                        // Interrupted: the state after this whole step, to resume from.
+                        self.save_checkpoint(Position::Preparation(st.clone()))?;
+                    }
+                    let state = format!("p = {p:.4e}, kinetic/elastic = {ratio:.2e}, φ = {phi:.4}");
+                    let why = self.unconverged_reason(steps, max_steps, p, phi);
+                    self.warnings.push(format!(
+                        "preparation stopped after {steps} steps without static equilibrium: \
+                         {why} ({state})"
+                    ));
+                    end = format!("{why} ({state})");
                     break;
                 }
-                holding = false;
             }
-            if steps >= max_steps || self.stopped() {
-                let state = format!("p = {p:.4e}, kinetic/elastic = {ratio:.2e}, φ = {phi:.4}");
-                let why = self.unconverged_reason(steps, max_steps, p, phi);
-                self.warnings.push(format!(
-                    "preparation stopped after {steps} steps without static equilibrium: \
-                     {why} ({state})"
-                ));
-                end = format!("{why} ({state})");
-                break;
-            }
+            self.periodic_checkpoint(|| Position::Preparation(st.clone()))?;
         }
+        let steps = st.steps;
         // The tests start from the law as the scene built it.
         self.sys.reset_law();
         self.temperature = law_temperature(&self.scene.contact.normal);
@@ -564,12 +773,49 @@ impl Experiment {
     }
 
     pub fn run_stage(&mut self, index: usize, progress: &mut ProgressFn) -> Result<(), String> {
-        let stage: Stage = self.scene.stages[index].clone();
-        let label = self.stage_label(index);
-        if let Some(mu) = stage.friction {
+        self.stage_law(index)?;
+        let stage = &self.scene.stages[index];
+        let t_c = self.t_c();
+        let rate = stage.rate / t_c;
+        let control = stage_control(stage, rate, &self.stress(), t_c);
+        let servo = self.servo(5.0 * rate);
+        self.integrated = [0.0; 6];
+        let st = StageProgress {
+            slots: control.slots,
+            control,
+            servo,
+            start_time: self.sys.time(),
+            steps: 0,
+            sign: 1.0,
+            reversals: 0,
+            max_inertial: 0.0,
+            tracking: [0.0; 6],
+            // The same while the sample has not softened (σ_1 within 90 % of its
+            // peak, or never tensile): a miss only after the peak is a failure the
+            // servo cannot follow, not a rate it cannot hold.
+            tracking_intact: [0.0; 6],
+            intact_rows: 0,
+            // The largest principal stress of the stage and the driving strain there;
+            // the peak of the until condition's quantity; where a relative condition
+            // held.
+            peak_tension: (f64::NEG_INFINITY, 0.0),
+            until_peak: f64::NEG_INFINITY,
+            strain_at_failure: None,
+            settled_at: None,
+            transit: false,
+        };
+        self.continue_stage(index, st, progress)
+    }
+
+    /// The coefficients stage `index` sets, on the law as the stages before it left it.
+    fn stage_law(&mut self, index: usize) -> Result<(), String> {
+        let stage = &self.scene.stages[index];
+        let friction = stage.friction;
+        let contact = stage.contact.clone();
+        if let Some(mu) = friction {
             self.set_coefficient("tangential", "friction", mu)?;
         }
-        for (slot, values) in &stage.contact {
+        for (slot, values) in &contact {
             // `friction` sets μ_s and μ_d together: it goes first, so that a
             // `dynamic_friction` beside it is not undone.
             let mut values: Vec<_> = values.iter().collect();
@@ -581,13 +827,23 @@ impl Experiment {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Stage `index` from `st` on: from its start ([`Experiment::run_stage`]) or from
+    /// a checkpoint's state.
+    pub fn continue_stage(
+        &mut self,
+        index: usize,
+        mut st: StageProgress,
+        progress: &mut ProgressFn,
+    ) -> Result<(), String> {
+        let stage: Stage = self.scene.stages[index].clone();
+        let label = self.stage_label(index);
         let t_c = self.t_c();
         let dt = self.sys.dt();
-        let rate = stage.rate / t_c;
-        let control = stage_control(&stage, rate, &self.stress(), t_c);
-        let mut servo = self.servo(5.0 * rate);
         let until = stage.until.as_deref().map(Condition::parse).transpose()?;
-        self.integrated = [0.0; 6];
+        let control = st.control.clone();
         let drive_rate = control.drive.map(|k| match control.slots[k] {
             Ctl::Rate(r) => r.abs(),
             Ctl::Stress(_) => 0.0,
@@ -606,30 +862,12 @@ impl Experiment {
             ((n / self.scene.output.rows_per_stage as f64) as u64).max(1)
         });
         let max_steps = expected.map_or((1e6 * t_c / dt) as u64, |n| (2.0 * n) as u64 + 1000);
-        let start_time = self.sys.time();
-        let mut sign = 1.0;
-        let mut reversals = 0u32;
-        let mut steps = 0u64;
-        let mut max_inertial: f64 = 0.0;
-        let mut tracking = [0.0f64; 6];
-        // The same while the sample has not softened (σ_1 within 90 % of its peak, or
-        // never tensile): a miss only after the peak is a failure the servo cannot
-        // follow, not a rate it cannot hold.
-        let mut tracking_intact = [0.0f64; 6];
-        let mut intact_rows = 0u64;
-        let mut slots = control.slots;
-        // The largest principal stress of the stage and the driving strain there; the
-        // peak of the until condition's quantity; where a relative condition held.
-        let mut peak_tension = (f64::NEG_INFINITY, 0.0);
-        let mut until_peak = f64::NEG_INFINITY;
-        let mut strain_at_failure = None;
         let named_failure = stage.until.as_deref().map(str::trim) == Some("failure");
-        let mut settled_at: Option<f64> = None;
-        let mut transit = false;
         let end = loop {
-            self.advance(&slots, &mut servo)?;
-            steps += 1;
-            transit |= settled_at.is_none() && servo.clamped;
+            self.advance(&st.slots, &mut st.servo)?;
+            st.steps += 1;
+            let steps = st.steps;
+            st.transit |= st.settled_at.is_none() && st.servo.clamped;
             let drive_strain = control.drive.map_or(0.0, |k| self.integrated[k]);
             let mut end = None;
             if let (Some(a), Some(_)) = (stage.strain, control.drive) {
@@ -643,30 +881,30 @@ impl Experiment {
                         Ctl::Stress(_) => 1.0,
                     };
                     let e = drive_strain * s0;
-                    if sign > 0.0 && e >= a || sign < 0.0 && e <= -a {
-                        sign = -sign;
-                        reversals += 1;
-                        for s in slots.iter_mut() {
+                    if st.sign > 0.0 && e >= a || st.sign < 0.0 && e <= -a {
+                        st.sign = -st.sign;
+                        st.reversals += 1;
+                        for s in st.slots.iter_mut() {
                             if let Ctl::Rate(r) = s {
                                 *r = -*r;
                             }
                         }
                     }
-                    if reversals == 2 * stage.cycles && sign > 0.0 && e >= 0.0 {
+                    if st.reversals == 2 * stage.cycles && st.sign > 0.0 && e >= 0.0 {
                         end = Some("cycles");
                     }
                 }
             }
             if let Some(t) = stage.time {
-                if self.sys.time() - start_time >= t {
+                if self.sys.time() - st.start_time >= t {
                     end = Some("time");
                 }
             }
             if steps % 20 == 0 {
                 let s = self.stress();
                 let sigma_1 = largest_principal(&s);
-                if sigma_1 > peak_tension.0 {
-                    peak_tension = (sigma_1, drive_strain);
+                if sigma_1 > st.peak_tension.0 {
+                    st.peak_tension = (sigma_1, drive_strain);
                 }
                 if let Some(c) = &until {
                     // Counting contacts is a pass over the pairs: only when asked for.
@@ -680,17 +918,14 @@ impl Experiment {
                         phi: self.sys.volume_fraction(),
                         coordination,
                     });
-                    until_peak = until_peak.max(x);
-                    if c.holds(x, until_peak) {
+                    st.until_peak = st.until_peak.max(x);
+                    if c.holds(x, st.until_peak) {
                         end = Some(if named_failure { "failure" } else { "until" });
                         if c.is_relative() {
-                            strain_at_failure = Some(drive_strain);
+                            st.strain_at_failure = Some(drive_strain);
                         }
                     }
                 }
-            }
-            if self.stopped() {
-                end = Some("interrupted");
             }
             if end.is_none() && steps >= max_steps {
                 return Err(format!(
@@ -701,37 +936,36 @@ impl Experiment {
             if steps % every == 0 || end.is_some() {
                 self.record(index + 1)?;
                 let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
-                max_inertial = max_inertial.max(i);
-                // After the servo's start-up (the first tenth of the stage).
+                st.max_inertial = st.max_inertial.max(i);
                 // After the servo's start-up: the first tenth of the stage and, for a
                 // target far from the stage's start (unloading to σ = 0: the servo ran
                 // at its largest rate), 25 τ after its arrival (the first row where no
                 // slot runs at its largest rate; the slow mode of the servo decays as
                 // exp(−0.21 t/τ), so 25 τ take an overshoot of the proportional band
                 // down 200-fold). A servo still on its way at the stage's end is
-                // measured there. Relative to
-                // the row's stress scale, p for a cohesionless packing: a target of 0
-                // is measured against the contact forces' scale, not against p ≈ 0.
+                // measured there. Relative to the row's stress scale, p for a
+                // cohesionless packing: a target of 0 is measured against the contact
+                // forces' scale, not against p ≈ 0.
                 let now = self.sys.time();
-                if settled_at.is_none() && !servo.clamped {
-                    settled_at = Some(now + if transit { 25.0 * servo.tau } else { 0.0 });
+                if st.settled_at.is_none() && !st.servo.clamped {
+                    st.settled_at = Some(now + if st.transit { 25.0 * st.servo.tau } else { 0.0 });
                 }
                 let started = expected.is_none_or(|n| steps as f64 >= 0.1 * n);
-                if started && (settled_at.is_some_and(|t| now >= t) || end.is_some()) {
+                if started && (st.settled_at.is_some_and(|t| now >= t) || end.is_some()) {
                     let sigma = self.stress();
                     let scale = self.rows.last().map_or(0.0, |r| r.stress_scale);
-                    let intact =
-                        peak_tension.0 <= 0.0 || largest_principal(&sigma) >= 0.9 * peak_tension.0;
-                    for (k, slot) in slots.iter().enumerate() {
+                    let intact = st.peak_tension.0 <= 0.0
+                        || largest_principal(&sigma) >= 0.9 * st.peak_tension.0;
+                    for (k, slot) in st.slots.iter().enumerate() {
                         if let Ctl::Stress(target) = *slot {
                             let miss = (sigma[SLOTS[k]] - target).abs() / target.abs().max(scale);
-                            tracking[k] = tracking[k].max(miss);
+                            st.tracking[k] = st.tracking[k].max(miss);
                             if intact {
-                                tracking_intact[k] = tracking_intact[k].max(miss);
+                                st.tracking_intact[k] = st.tracking_intact[k].max(miss);
                             }
                         }
                     }
-                    intact_rows += u64::from(intact);
+                    st.intact_rows += u64::from(intact);
                 }
                 let fraction = expected.map(|n| (steps as f64 / n).min(1.0));
                 progress(&label, fraction, drive_strain);
@@ -739,7 +973,37 @@ impl Experiment {
             if let Some(e) = end {
                 break e;
             }
+            if self.stopped() {
+                // Ctrl-C or SIGTERM: the state after this whole step is the one to
+                // resume from; then the interrupted state's row (unless this step's
+                // row was just recorded) for the outputs kept.
+                self.save_checkpoint(Position::Stage {
+                    index,
+                    progress: st.clone(),
+                })?;
+                if steps % every != 0 {
+                    self.record(index + 1)?;
+                    let i = self.rows.last().map_or(0.0, |r| r.inertial_number);
+                    st.max_inertial = st.max_inertial.max(i);
+                }
+                break "interrupted";
+            }
+            self.periodic_checkpoint(|| Position::Stage {
+                index,
+                progress: st.clone(),
+            })?;
         };
+        let StageProgress {
+            slots,
+            max_inertial,
+            tracking,
+            tracking_intact,
+            intact_rows,
+            peak_tension,
+            strain_at_failure,
+            steps,
+            ..
+        } = st;
         if max_inertial > QUASI_STATIC_INERTIAL_NUMBER {
             self.warnings.push(format!(
                 "{label}: inertial number up to {max_inertial:.2e} > {QUASI_STATIC_INERTIAL_NUMBER:e}: \

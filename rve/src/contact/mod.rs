@@ -30,6 +30,8 @@ pub use tangential::{CoulombSpec, CoulombSpring, Frictionless, TangentialLaw};
 pub use torque::{NoTorque, TorqueLaw};
 
 use nalgebra::Vector3;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use std::fmt::Debug;
 
 /// Geometry and kinematics of one contact at the force evaluation of step n+1.
@@ -117,7 +119,7 @@ impl ContactState {
 /// displacement) less the change of the energy it stores. An elastic branch gives
 /// exactly zero, so with energy `E` and input work `W`, `W = ΔK + ΔE + Σ D` holds to
 /// the integrator's O(dt²).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Dissipation {
     /// Every dashpot: normal, tangential, rolling, torsion.
     pub viscous: f64,
@@ -176,7 +178,7 @@ impl std::ops::Sub for Dissipation {
 }
 
 /// What one contact does to its two particles.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairForce {
     /// Force on i (the force on j is its negative).
     pub force: Vector3<f64>,
@@ -188,8 +190,9 @@ pub struct PairForce {
 /// its stored energy, and the coefficients a stage may change. One signature across
 /// slots, so the composite adds them up part by part.
 pub trait Part: Copy + Send + Sync + Debug + 'static {
-    /// Per-contact state that must survive neighbour-list rebuilds.
-    type History: Copy + Default + Send + Sync + Debug + PartialEq;
+    /// Per-contact state that must survive neighbour-list rebuilds (and checkpoints:
+    /// serialisable, so a resumed run continues bit for bit).
+    type History: Copy + Default + Send + Sync + Debug + PartialEq + Serialize + DeserializeOwned;
 
     /// Elastic energy stored in the contact by this part.
     fn energy(&self, _s: &ContactState, _h: &Self::History) -> f64 {
@@ -221,8 +224,9 @@ pub const SLOTS: [&str; 4] = ["normal", "tangential", "rolling", "torsion"];
 
 /// A complete contact law as the kernel sees it.
 pub trait ContactLaw: Clone + Send + Sync + Debug + 'static {
-    /// Per-contact state that must survive neighbour-list rebuilds.
-    type History: Copy + Default + Send + Sync + Debug + PartialEq;
+    /// Per-contact state that must survive neighbour-list rebuilds (and checkpoints:
+    /// serialisable, so a resumed run continues bit for bit).
+    type History: Copy + Default + Send + Sync + Debug + PartialEq + Serialize + DeserializeOwned;
 
     /// The force of a pair in contact over a step of `dt`; what it dissipated is added
     /// to `d`.
@@ -313,7 +317,7 @@ impl<N: NormalLaw, T: TangentialLaw> Composite<N, T> {
 }
 
 /// History of a composite law: one part per sub-law (zero-sized where a part is absent).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CompositeHistory<NH, TH, RH, OH> {
     pub normal: NH,
     pub tangential: TH,

@@ -43,6 +43,17 @@ impl<L: ContactLaw> Built<L> {
     pub fn new(law: L, pair: MeanPair) -> Self {
         Built { law, pair }
     }
+
+    /// The law's type and every parameter as built, for the mean pair (`{:?}` writes
+    /// an `f64` so that it reads back exactly: equal strings, equal laws).
+    fn identity(&self) -> String {
+        format!(
+            "{} {:?} {:?}",
+            std::any::type_name::<L>(),
+            self.law,
+            self.pair
+        )
+    }
 }
 
 impl<L: ContactLaw> Law for Built<L> {
@@ -119,6 +130,13 @@ pub trait Rve: Send + Sync {
     fn set_coefficient(&mut self, slot: &str, name: &str, value: f64) -> Result<(), ContactError>;
     /// Every coefficient back to the law as built.
     fn reset_law(&mut self);
+    /// The engine's whole state as bytes (not the law: it is rebuilt from the scene),
+    /// to continue bit for bit with [`Rve::restore`].
+    fn checkpoint(&self) -> Vec<u8>;
+    /// Replaces the state by one from [`Rve::checkpoint`] of a system with the same
+    /// law as built; refused (the state unchanged) otherwise. The coefficients a stage
+    /// changed are not in it: the driver sets them again.
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), EngineError>;
     fn clone_box(&self) -> Box<dyn Rve>;
 }
 
@@ -207,6 +225,12 @@ impl<L: ContactLaw> Rve for Running<L> {
     }
     fn reset_law(&mut self) {
         *self.sys.law_mut() = self.built.law.clone();
+    }
+    fn checkpoint(&self) -> Vec<u8> {
+        self.sys.checkpoint(&self.built.identity())
+    }
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), EngineError> {
+        self.sys.restore(bytes, &self.built.identity())
     }
     fn clone_box(&self) -> Box<dyn Rve> {
         Box::new(self.clone())

@@ -13,6 +13,7 @@
 //! particle sums its own contacts in a fixed order: no atomics, and results are bitwise
 //! independent of the number of threads.
 
+mod checkpoint;
 mod diagnostics;
 mod erased;
 mod forces;
@@ -32,7 +33,7 @@ use rayon::prelude::*;
 use setup::{chunk_len, sort_along_curve, validate_particles};
 
 /// Counters of the engine's work.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Counters {
     pub steps: u64,
     pub rebuilds: u64,

@@ -51,7 +51,7 @@ pub struct Hysteretic {
 
 /// The history of a hysteretic contact: the largest overlap reached (reset on the
 /// adhesive branch), which sets the plastic overlap δ0.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlasticHistory {
     pub max_overlap: f64,
 }

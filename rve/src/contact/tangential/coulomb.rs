@@ -28,7 +28,7 @@ pub struct CoulombSpring {
     pub mu_dynamic: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SpringHistory {
     /// Tangential spring ξ (elongation), kept in the tangent plane.
     pub spring: Vector3<f64>,

@@ -26,7 +26,7 @@ pub struct TorsionSpringSpec(pub ResistanceSpec);
 resistance_law!(TorsionSpring, TorsionSpringSpec, "stage.contact.torsion");
 
 /// The torsion spring ξ_o (a twist length along n) and whether it slips.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TwistHistory {
     pub spring: f64,
     pub sliding: bool,

@@ -1,0 +1,287 @@
+//! Issue 15, checkpoint and resume: a `grainlaw run` killed with SIGKILL in the middle
+//! of a stage, or stopped by SIGTERM, and resumed with `--resume`, writes the series of
+//! the run that was never interrupted, byte for byte; a checkpoint of another scene, a
+//! damaged one, or none, is refused with exit code 2.
+//!
+//! Why bit for bit can be asked: the DEM step is deterministic and its sums are in a
+//! fixed order (independent of the thread count), so a continuation from the complete
+//! state (every pair's history and the pair order, the forces of the last evaluation,
+//! the servo's integral, the energy bookkeeping) repeats every operation of the run it
+//! continues. Any state left out (a tangential spring, the servo integral, a stage's
+//! friction) makes a frictional packing under load diverge (it is chaotic), and the
+//! CSV's 17-digit floats show it.
+
+use grainlaw::driver::checkpoint::{self, Position};
+use grainlaw::scene::Scene;
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// Exit codes (README, "Failures and exit codes").
+const BAD_INPUT: i32 = 2;
+const INTERRUPTED: i32 = 3;
+const UNPREPARED: i32 = 5;
+
+/// 100 frictional spheres, a triaxial compression and an unloading, each with its
+/// stage friction (the law's coefficients are set again on resume), VTK frames (their
+/// numbering continues).
+const SCENE: &str = r#"seed = 3
+[particles]
+count = 100
+[contact.normal]
+model = "linear"
+stiffness = 1e5
+restitution = 0.5
+[contact.tangential]
+model = "coulomb"
+friction = 0.5
+[preparation]
+pressure = 100.0
+kinetic_ratio = 1e-3
+[output]
+plot = false
+vtk_per_stage = 4
+[[stage]]
+name = "triaxial"
+path = "triaxial"
+rate = 1e-5
+strain = 0.012
+friction = 0.4
+[[stage]]
+name = "unloading"
+path = "triaxial"
+direction = "unloading"
+rate = 1e-5
+strain = 0.001
+friction = 0.3
+"#;
+
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("grainlaw_resume_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `grainlaw run SCENE --out OUT --quiet --threads 1 EXTRA…`.
+fn grainlaw_run(scene: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_grainlaw"));
+    cmd.arg("run")
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .args(["--quiet", "--threads", "1"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    cmd
+}
+
+fn finish(cmd: &mut Command) -> (Option<i32>, String) {
+    let o = cmd.output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn write_scene(dir: &Path, text: &str) -> PathBuf {
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The uninterrupted run, once per test binary: its folder.
+fn reference() -> &'static PathBuf {
+    static REF: OnceLock<PathBuf> = OnceLock::new();
+    REF.get_or_init(|| {
+        let dir = fresh_dir("reference");
+        let scene = write_scene(&dir, SCENE);
+        let out = dir.join("out");
+        let (code, err) = finish(&mut grainlaw_run(&scene, &out, &[]));
+        assert_eq!(code, Some(0), "{err}");
+        assert!(
+            !out.join(checkpoint::FILE).exists(),
+            "a finished run removes its checkpoint"
+        );
+        out
+    })
+}
+
+/// Starts the run with a checkpoint every 0.1 s and returns once it has written one
+/// inside the first stage and gone on past it (the child still running).
+fn run_until_mid_stage(scene: &Path, out: &Path) -> Child {
+    let hash = checkpoint::scene_hash(&Scene::from_toml(SCENE).unwrap());
+    let mut child = grainlaw_run(scene, out, &["--checkpoint-minutes", "0.00167"])
+        .spawn()
+        .unwrap();
+    let path = out.join(checkpoint::FILE);
+    let t0 = Instant::now();
+    loop {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before a checkpoint inside its first stage"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(40),
+            "no checkpoint in 40 s"
+        );
+        // Renamed into place whole: a read sees the previous checkpoint or this one.
+        if let Ok((saved, _)) = checkpoint::read(&path, hash) {
+            if let Position::Stage { index: 0, .. } = saved.at {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Past the checkpoint: steps that the resumed run must take again.
+    std::thread::sleep(Duration::from_millis(150));
+    child
+}
+
+/// What a resumed run must reproduce: every series row and VTK frame byte for byte,
+/// and the summary's reports, warnings and step count.
+fn assert_same_as_reference(out: &Path) {
+    let reference = reference();
+    let csv = std::fs::read(out.join("series.csv")).unwrap();
+    let expected = std::fs::read(reference.join("series.csv")).unwrap();
+    assert!(
+        csv == expected,
+        "series.csv differs from the uninterrupted run ({} vs {} bytes)",
+        csv.len(),
+        expected.len()
+    );
+    let frames = |dir: &Path| {
+        let mut names: Vec<_> = std::fs::read_dir(dir.join("vtk"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        names
+    };
+    let names = frames(reference);
+    assert_eq!(frames(out), names);
+    assert!(names.len() >= 8, "VTK frames of both stages: {names:?}");
+    for name in &names {
+        let a = std::fs::read(out.join("vtk").join(name)).unwrap();
+        let b = std::fs::read(reference.join("vtk").join(name)).unwrap();
+        assert!(a == b, "vtk/{name:?} differs from the uninterrupted run");
+    }
+    let (s, r) = (summary(out), summary(reference));
+    for key in ["stages", "warnings", "steps", "interrupted"] {
+        assert_eq!(s[key], r[key], "summary.json {key}");
+    }
+    assert!(!out.join(checkpoint::FILE).exists());
+}
+
+/// SIGKILL (no handler runs: the process just ends) mid-stage, then `--resume`.
+#[test]
+fn sigkill_mid_stage_then_resume_is_bit_identical() {
+    reference();
+    let dir = fresh_dir("sigkill");
+    let scene = write_scene(&dir, SCENE);
+    let out = dir.join("out");
+    let mut child = run_until_mid_stage(&scene, &out);
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.signal(), Some(9), "killed by SIGKILL: {status:?}");
+    let hash = checkpoint::scene_hash(&Scene::from_toml(SCENE).unwrap());
+    let (saved, _) = checkpoint::read(&out.join(checkpoint::FILE), hash).unwrap();
+    let Position::Stage { index, progress } = saved.at else {
+        panic!(
+            "the checkpoint left is not inside a stage: {}",
+            saved.at.describe()
+        );
+    };
+    let stage_steps = summary(reference())["stages"][index + 1]["steps"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        progress.steps() > 0 && progress.steps() < stage_steps,
+        "killed mid-stage: {} of {stage_steps} steps",
+        progress.steps()
+    );
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &["--resume"]));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("resuming from"), "{err}");
+    assert_same_as_reference(&out);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM mid-stage: exit 3 with the outputs kept and the resume command named;
+/// then `--resume` gives the uninterrupted run.
+#[test]
+fn sigterm_mid_stage_exits_interrupted_keeps_outputs_and_resumes() {
+    reference();
+    let dir = fresh_dir("sigterm");
+    let scene = write_scene(&dir, SCENE);
+    let out = dir.join("out");
+    let child = run_until_mid_stage(&scene, &out);
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(INTERRUPTED), "{err}");
+    assert!(
+        err.contains("--resume"),
+        "the resume command is named: {err}"
+    );
+    let s = summary(&out);
+    assert_eq!(s["interrupted"], serde_json::Value::Bool(true));
+    assert_eq!(s["stages"][1]["end"], "interrupted", "{}", s["stages"]);
+    assert!(out.join("series.csv").exists() && out.join("prepared.data").exists());
+    assert!(out.join(checkpoint::FILE).exists());
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &["--resume"]));
+    assert_eq!(code, Some(0), "{err}");
+    assert_same_as_reference(&out);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// No checkpoint, a checkpoint of another scene (another seed), a damaged one: each
+/// refused with exit 2 and the reason; the checkpoint's own scene resumes (here into
+/// the same unconverged preparation, exit 5: the continuation is deterministic).
+#[test]
+fn resume_refuses_a_missing_foreign_or_damaged_checkpoint() {
+    let dir = fresh_dir("refused");
+    // A preparation cut at 1 t_c: exit 5, and the checkpoint after it is kept.
+    let unprepared = SCENE.replace("kinetic_ratio = 1e-3", "max_time = 1.0");
+    let scene = write_scene(&dir, &unprepared);
+    let out = dir.join("out");
+    let (code, err) = finish(&mut grainlaw_run(&scene, &dir.join("empty"), &["--resume"]));
+    assert_eq!(code, Some(BAD_INPUT), "{err}");
+    assert!(err.contains("no checkpoint"), "{err}");
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &[]));
+    assert_eq!(code, Some(UNPREPARED), "{err}");
+    let path = out.join(checkpoint::FILE);
+    assert!(path.exists(), "kept after a failure");
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &["--resume"]));
+    assert_eq!(code, Some(UNPREPARED), "{err}");
+    assert!(err.contains("resuming from"), "{err}");
+
+    let foreign = dir.join("other");
+    std::fs::create_dir_all(&foreign).unwrap();
+    let other = write_scene(&foreign, &unprepared.replace("seed = 3", "seed = 4"));
+    let (code, err) = finish(&mut grainlaw_run(&other, &out, &["--resume"]));
+    assert_eq!(code, Some(BAD_INPUT), "{err}");
+    assert!(err.contains("belongs to another scene"), "{err}");
+
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &["--resume"]));
+    assert_eq!(code, Some(BAD_INPUT), "{err}");
+    assert!(err.contains("damaged"), "{err}");
+    std::fs::write(&path, b"not a checkpoint").unwrap();
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &["--resume"]));
+    assert_eq!(code, Some(BAD_INPUT), "{err}");
+    assert!(err.contains("not a grainlaw checkpoint"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
