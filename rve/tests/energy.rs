@@ -12,16 +12,13 @@
 //! O(dt²) (velocity Verlet; the branch switches of the hysteretic law and the slip
 //! onsets of the Coulomb limits are kinks where the trapezoid is first order in the
 //! step, but they are few). The test prints the relative error at t_c/50 (the
-//! default), t_c/200, t_c/800 and t_c/3200, and asserts convergence faster than first
-//! order (a factor > 6 per factor 4 in dt; second order is 16, measured 15–17 for all
-//! but the sintering law, whose neck grows after the force is taken, an O(f dt/η)
-//! lag: 29 then 7.7) and ≤ 1e-6 at t_c/3200 (measured 7e-8 … 5e-7).
+//! default), t_c/200, t_c/800 and t_c/3200, and asserts second order (a factor > 10
+//! per factor 4 in dt; exact second order is 16, measured 15–17) and ≤ 1e-6 at t_c/3200
+//! (measured 7e-8 … 5e-7).
 //!
-//! First order, and pinned below as known limitations: a linear normal dashpot with a
-//! Coulomb limit, the Hertz dashpot (∝ δ^{1/4} δ̇, unbounded derivative at touching),
-//! and the hysteretic law with k2(δ_max) (`plastic_flow_depth`), whose adhesive-branch
-//! reset of δ_max changes k2 under the contact (measured 1.6e-3, 3.7e-4, 9.1e-5,
-//! 2.3e-5 at t_c/50 … t_c/3200).
+//! First order, and pinned below as a known limitation: a linear normal dashpot with a
+//! Coulomb limit. (The Hertz dashpot, ∝ δ^{1/4} δ̇ with an unbounded derivative at
+//! touching, is below second order on its own: 8.4e-3, 2.0e-3, 3.8e-4, 6.8e-5.)
 
 use grainlaw_rve::cell::Cell;
 use grainlaw_rve::contact::normal::hysteretic::HystereticSpec;
@@ -131,7 +128,7 @@ fn laws() -> Vec<(&'static str, ContactSpec, [bool; 5])> {
         loading_stiffness: 5e4,
         unloading_stiffness: 1e5,
         adhesion_stiffness: 2e4,
-        plastic_flow_depth: None,
+        plastic_flow_depth: Some(0.05),
         ..HystereticSpec::default()
     };
     vec![
@@ -237,8 +234,8 @@ fn the_energy_balance_closes_with_every_law() {
         assert!(errors[3] <= 1e-6, "{name}: {:e} at t_c/3200", errors[3]);
         for k in 0..2 {
             assert!(
-                errors[k] > 6.0 * errors[k + 1] || errors[k] < 1e-8,
-                "{name}: faster than first order: {errors:?}"
+                errors[k] > 10.0 * errors[k + 1] || errors[k] < 1e-8,
+                "{name}: second order: {errors:?}"
             );
         }
     }

@@ -113,11 +113,29 @@ impl Hysteretic {
         let d0 = (1.0 - self.k1 / k2) * h.max_overlap;
         let f = k2 * (d - d0);
         if f <= -self.kc * d {
-            h.max_overlap = (k2 + self.kc) / (k2 - self.k1) * d;
+            h.max_overlap = self.reloading_from(d, limit);
             -self.kc * d
         } else {
             f
         }
+    }
+
+    /// The δ_max whose k2 line passes through the point (δ, −kc δ) of the adhesive
+    /// branch, so that reloading starts there: k2 (δ − δ0) = −kc δ with
+    /// δ0 = (1 − k1/k2) δ_max. For a constant k2, δ_max = (k2 + kc)/(k2 − k1) δ; with
+    /// k2(δ_max) = k1 + a δ_max below δ* (a = (k̂2 − k1)/δ*) the condition is
+    /// a δ_max² − a δ δ_max − (k1 + kc) δ = 0, whose positive root keeps the force
+    /// and the stored energy continuous as δ_max moves (using the k2 of the old δ_max
+    /// instead left the point off the new line).
+    fn reloading_from(&self, d: f64, limit: f64) -> f64 {
+        let constant = (self.k2 + self.kc) / (self.k2 - self.k1) * d;
+        if self.phi_f.is_none() || constant >= limit {
+            return constant;
+        }
+        let a = (self.k2 - self.k1) / limit;
+        let c = (self.k1 + self.kc) * d;
+        // The root (aδ + sqrt(a²δ² + 4ac))/(2a), written without the cancellation.
+        2.0 * c / ((a * a * d * d + 4.0 * a * c).sqrt() - a * d)
     }
 
     /// The plastic overlap δ0 = (1 − k1/k2) δ_max of a contact with history `h`.

@@ -84,11 +84,14 @@ impl NormalLaw for Sinter {
     ) -> NormalForce {
         let law = &self.hysteretic;
         let before = *h;
-        let f = law.elastic_force(s, h);
+        let mut f = law.elastic_force(s, h);
         if f > 0.0 {
             // δ0 grows by f dt/η; with a constant k2, δ_max by that over (1 − k1/k2).
+            // The force is that of the grown neck, so that force and stored energy
+            // belong to one state (taken before the growth, they lag it by O(f dt/η)).
             let grown = f * dt / self.viscosity_at(self.temperature);
             h.max_overlap += grown / (1.0 - law.k1 / law.k2);
+            f = law.elastic_force(s, h);
         }
         // The neck's growth releases the stored energy f Δδ0 = f² dt/η (viscous flow
         // of the neck), counted with the hysteresis as plastic work.
@@ -257,16 +260,21 @@ mod tests {
                 s.distance_prev_sq = (1.0 - prev).powi(2);
                 prev = s.overlap;
                 let f = law.force(&s, &mut h, dt, &mut dissipated).force;
-                assert!((f - load).abs() < 1e-9 * load, "held at the load: {f}");
+                // The rate is taken at the load; the force is that of the grown neck.
+                let lag = k.k2 * load * dt / law.viscosity_at(temperature);
+                assert!(
+                    (f - (load - lag)).abs() < 1e-9 * load,
+                    "held at the load: {f}"
+                );
             }
             let grown = d0(&h) - before;
             let expected = load * dt * steps as f64 / law.viscosity_at(temperature);
             assert!((grown - expected).abs() < 1e-12 * expected.max(1e-300) + 1e-15);
-            // The neck's flow dissipates ∫ f dδ0 = f Δδ0; the growth taken after the
-            // step's force lags it by ½ k2 dδ0 per step (the step's work is
-            // f dδ0 − ½ k2 dδ0², 1.4e-3 of it when hot), which the check includes.
+            // The neck's flow dissipates ∫ f dδ0 = f Δδ0, with the force of the grown
+            // neck f − k2 dδ0 per step (2.7e-3 of f when hot), and on the first step,
+            // from the virgin line at rest, ½ k2 dδ0² more: the check includes both.
             let step = load * dt / law.viscosity_at(temperature);
-            let work = load * grown * (1.0 - 0.5 * k.k2 * step / load);
+            let work = (load - k.k2 * step) * grown + 0.5 * k.k2 * step * step;
             assert!(
                 (dissipated.plastic - work).abs() < 1e-9 * work,
                 "{} vs {work}",
