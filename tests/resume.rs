@@ -285,3 +285,96 @@ fn resume_refuses_a_missing_foreign_or_damaged_checkpoint() {
     assert!(err.contains("not a grainlaw checkpoint"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Three frictional states and a triaxial path from each: ~2 s on one core.
+const SWEEP: &str = r#"seed = 3
+[particles]
+count = 100
+[contact.tangential]
+model = "coulomb"
+friction = 0.5
+[preparation]
+friction = 0.0
+[sweep]
+pressures = [200, 400, 800]
+[[sweep.path]]
+name = "triaxial"
+path = "triaxial"
+rate = 4e-5
+strain = 0.01
+"#;
+
+fn grainlaw_table(sweep: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_grainlaw"));
+    cmd.arg("table")
+        .arg(sweep)
+        .arg("--out")
+        .arg(out)
+        .args(["--quiet", "--threads", "1"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    cmd
+}
+
+/// `grainlaw table` killed with SIGKILL once a path has finished: `--resume` takes the
+/// prepared states and the finished paths from `checkpoints/` (and says how many), runs
+/// the rest from the same states, and writes the table and the paths of the sweep
+/// uninterrupted, byte for byte.
+#[test]
+fn table_killed_mid_sweep_resumes_with_what_it_finished() {
+    let dir = fresh_dir("table");
+    let sweep = dir.join("sweep.toml");
+    std::fs::write(&sweep, SWEEP).unwrap();
+    let reference = dir.join("reference");
+    let (code, err) = finish(&mut grainlaw_table(&sweep, &reference, &[]));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        !reference.join("checkpoints").exists(),
+        "removed once written"
+    );
+
+    let out = dir.join("out");
+    let mut child = grainlaw_table(&sweep, &out, &[]).spawn().unwrap();
+    let store = out.join("checkpoints");
+    let t0 = Instant::now();
+    let path_done = || {
+        std::fs::read_dir(&store).is_ok_and(|d| {
+            d.flatten()
+                .any(|e| e.file_name().to_string_lossy().starts_with("path_"))
+        })
+    };
+    while !path_done() {
+        assert!(child.try_wait().unwrap().is_none(), "the sweep ended first");
+        assert!(
+            t0.elapsed() < Duration::from_secs(40),
+            "no path finished in 40 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    assert_eq!(child.wait().unwrap().signal(), Some(9));
+    assert!(!out.join("table.csv").exists());
+
+    let (code, err) = finish(&mut grainlaw_table(&sweep, &out, &["--resume"]));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("3 of 3 prepared states"), "{err}");
+    let runs: usize = err
+        .split(" of 3 probes and paths")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("how many paths were taken: {err}"));
+    assert!(runs >= 1, "{err}");
+    let mut files = vec!["table.csv".to_string(), "params.json".to_string()];
+    for p in [200, 400, 800] {
+        files.push(format!("paths/triaxial_p{p}.csv"));
+    }
+    for f in &files {
+        let a = std::fs::read(out.join(f)).unwrap();
+        let b = std::fs::read(reference.join(f)).unwrap();
+        assert!(a == b, "{f} differs from the sweep uninterrupted");
+    }
+    assert!(!store.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -2,11 +2,13 @@
 
 use super::failure::{Failure, Kind, OrFail};
 use super::outdir::OutDir;
-use crate::studies::table::{run_sweep, write, SweepScene};
+use crate::studies::table::{run_sweep_in, write, SweepScene, SweepStore, STORE};
 use std::path::PathBuf;
 
-/// What a sweep writes into `--out`: an earlier sweep's are removed when one starts.
-pub const OUTPUTS: [&str; 5] = [
+/// What a sweep writes into `--out`: an earlier sweep's are removed when one starts
+/// (the store of finished states and paths with them).
+pub const OUTPUTS: [&str; 6] = [
+    STORE,
     "table.csv",
     "paths",
     "table.nc",
@@ -27,6 +29,10 @@ pub struct TableArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Continue a sweep that was interrupted or killed: the states, probes and paths it
+    /// finished (kept in `--out`/checkpoints) are taken, not run again.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Runs the sweep and writes the outputs.
@@ -35,9 +41,11 @@ pub fn run(args: &TableArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::bad_input(format!("{}: {e}", args.sweep.display())))?;
     let sweep = SweepScene::from_toml(&text)
         .map_err(|e| Failure::bad_input(format!("{}: {e}", args.sweep.display())))?;
-    // Claimed before the sweep: a read-only or busy folder fails now, not after it.
-    let (_claim, removed) = OutDir::claim(&args.out, &OUTPUTS)?;
-    if !removed.is_empty() {
+    // Claimed before the sweep: a read-only or busy folder fails now, not after it. A
+    // resumed sweep keeps what the sweep it continues kept.
+    let earlier: &[&str] = if args.resume { &[] } else { &OUTPUTS };
+    let (_claim, removed) = OutDir::claim(&args.out, earlier)?;
+    if !removed.is_empty() && !args.resume {
         eprintln!(
             "note: removed {} file(s) of an earlier sweep in {}",
             removed.len(),
@@ -45,18 +53,29 @@ pub fn run(args: &TableArgs) -> Result<(), Failure> {
         );
     }
     let started = std::time::Instant::now();
-    let results = run_sweep(&sweep, args.threads, args.quiet);
+    let store = SweepStore {
+        dir: args.out.join(STORE),
+        resume: args.resume,
+    };
+    let results = run_sweep_in(&sweep, args.threads, args.quiet, Some(&store));
     if crate::cli::run::stop_flag().load(std::sync::atomic::Ordering::Relaxed) {
         return Err(Failure::new(
             Kind::Interrupted,
             format!(
-                "interrupted (Ctrl-C or SIGTERM): nothing written to {}",
+                "interrupted (Ctrl-C or SIGTERM): no table written; the states, probes and \
+                 paths finished are kept in {}; continue with: grainlaw table {} --out {} \
+                 --resume",
+                store.dir.display(),
+                args.sweep.display(),
                 args.out.display()
             ),
         ));
     }
-    let results = results.or_fail(Kind::Numerical)?;
+    let results = results?;
     write(&sweep, &results, &args.out).or_fail(Kind::Io)?;
+    // Written: nothing is left to resume.
+    std::fs::remove_dir_all(&store.dir)
+        .map_err(|e| Failure::io(format!("{}: {e}", store.dir.display())))?;
     println!(
         "grainlaw table: {} states, {} paths each, {:.1} s → {}",
         results.len(),

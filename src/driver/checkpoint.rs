@@ -94,11 +94,15 @@ impl Checkpointing {
 pub fn scene_hash(scene: &Scene) -> u64 {
     let mut s = scene.clone();
     s.threads = 0;
-    format!("{s:?}")
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-        })
+    fnv1a(&format!("{s:?}"))
+}
+
+/// FNV-1a, 64 bit: a hash that is the same in every build and on every machine
+/// (the standard library's is not promised to be).
+pub fn fnv1a(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// The bytes of a checkpoint.

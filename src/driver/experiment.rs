@@ -454,19 +454,26 @@ impl Experiment {
         }
     }
 
+    /// The checkpoint of this experiment standing at `at`, for a scene (or a chain of
+    /// scenes) of hash `scene_hash`, to write with [`checkpoint::write`].
+    pub fn checkpoint_bytes(&self, at: Position, scene_hash: u64) -> Result<Vec<u8>, String> {
+        let saved = Saved {
+            grainlaw_version: env!("CARGO_PKG_VERSION").to_string(),
+            scene_hash,
+            at,
+            driver: self.driver_state(),
+        };
+        checkpoint::encode(&saved, &self.sys.checkpoint())
+    }
+
     /// Writes the checkpoint of the run standing at `at` (if checkpoints are on). A
     /// failed write stops the run (the reason stays in [`Checkpointing::failed`]).
     pub fn save_checkpoint(&mut self, at: Position) -> Result<(), String> {
         let Some(c) = &self.checkpoint else {
             return Ok(());
         };
-        let saved = Saved {
-            grainlaw_version: env!("CARGO_PKG_VERSION").to_string(),
-            scene_hash: c.scene_hash,
-            at,
-            driver: self.driver_state(),
-        };
-        let result = checkpoint::encode(&saved, &self.sys.checkpoint())
+        let result = self
+            .checkpoint_bytes(at, c.scene_hash)
             .and_then(|bytes| checkpoint::write(&c.path, &bytes));
         let c = self.checkpoint.as_mut().expect("checked above");
         c.last = std::time::Instant::now();

@@ -84,7 +84,7 @@ impl ProbeSpec {
 }
 
 /// A probed tangent and what it says.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Tangent {
     /// `(σ1 − σ2)/δ`, rows = stress, columns = strain direction (Mandel).
     pub elastic: [[f64; 6]; 6],
@@ -97,7 +97,7 @@ pub struct Tangent {
 }
 
 /// Invariant summary of a 6×6 Mandel tangent `D`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Moduli {
     /// `K = 1ᵀ D 1 / 9` over the normal block: Δp / Δ(−ε_v) for an isotropic increment.
     pub bulk: f64,

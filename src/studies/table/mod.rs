@@ -23,7 +23,7 @@ mod sweep;
 
 pub use analysis::{analyse, curves, Analysis, Curves, PathSummary};
 pub(crate) use netcdf::interpolate;
-pub use runner::{run_sweep, StateResult};
+pub use runner::{run_sweep, run_sweep_in, StateResult, SweepStore, STORE};
 pub use sweep::{path_name, StateSpec, Sweep, SweepScene};
 
 use crate::outputs::{atomically, series, Table};
