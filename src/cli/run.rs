@@ -319,7 +319,7 @@ impl Runner<'_> {
                 }
                 (0, None)
             }
-            Some(Position::Stage { index, progress }) => (index, Some(progress)),
+            Some(Position::Stage { index, progress }) => (index, Some(*progress)),
             Some(Position::Before(k)) => (k, None),
         };
         if fresh && !self.prepare(exp, progress, None)? {

@@ -32,7 +32,7 @@ pub enum Position {
     Preparation(PrepProgress),
     Stage {
         index: usize,
-        progress: StageProgress,
+        progress: Box<StageProgress>,
     },
     Before(usize),
 }

@@ -986,7 +986,7 @@ impl Experiment {
                 // row was just recorded) for the outputs kept.
                 self.save_checkpoint(Position::Stage {
                     index,
-                    progress: st.clone(),
+                    progress: Box::new(st.clone()),
                 })?;
                 if steps % every != 0 {
                     self.record(index + 1)?;
@@ -997,7 +997,7 @@ impl Experiment {
             }
             self.periodic_checkpoint(|| Position::Stage {
                 index,
-                progress: st.clone(),
+                progress: Box::new(st.clone()),
             })?;
         };
         let StageProgress {
