@@ -192,14 +192,20 @@ impl<L: ContactLaw> PairContext<'_, L> {
         let reach = touch + law.reach(k.radius[i], k.radius[j], &pair.history);
         let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
         if d2 >= reach * reach {
-            // Parted a fraction θ of the step after t_n: the force's jump J (its value
-            // at δ = 0) acted until t_n + θ dt, not t_n + dt/2. Correct the impulse by
-            // J (θ − ½) dt and the position by −J/m (1−θ)² dt²/2; the continuous rest
-            // of the force is second-order already.
+            if !(prev_d2 < reach * reach) {
+                *o = PairForce::default();
+                pair.history = Default::default();
+                return false;
+            }
+            // Parted during this step: the springs it held are dropped, and if the law
+            // jumps, the force's jump J (its value at δ = 0) acted until t_n + θ dt, not
+            // t_n + dt/2. Correct the impulse by J (θ − ½) dt and the position by
+            // −J/m (1−θ)² dt²/2; the continuous rest of the force is second-order already.
+            let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
             let mut nudged = false;
             *o = if self.corrected && prev_d2 < touch * touch {
                 let theta = crossing(prev_d2, d2, touch);
-                let mut at_touch = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
+                let mut at_touch = state;
                 at_touch.overlap = 0.0;
                 let jump = self.jump(&at_touch, &pair.history);
                 *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
@@ -210,11 +216,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
             } else {
                 PairForce::default()
             };
-            if prev_d2 < reach * reach {
-                // Parted during this step: the springs it held are dropped.
-                let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
-                law.release(&state, &mut pair.history, d);
-            }
+            law.release(&state, &mut pair.history, d);
             pair.history = Default::default();
             return nudged;
         }
