@@ -190,8 +190,8 @@ fn cg_refuses_bad_columns_and_kernels() {
 fn run_writes_series_summary_vtk_and_plot() {
     let (dir, mut cmd) = run_command(
         "run",
-        "[particles]\ncount = 150\n[preparation]\npressure = 100.0\nkinetic_ratio = 1e-3\n\
-         [[stage]]\npath = \"triaxial\"\nrate = 1e-4\nstrain = 0.005\n\
+        "units = \"SI\"\n[particles]\ncount = 150\n[preparation]\npressure = 100.0\n\
+         kinetic_ratio = 1e-3\n[[stage]]\npath = \"triaxial\"\nrate = 1e-4\nstrain = 0.005\n\
          [output]\nrows_per_stage = 20\nvtk_per_stage = 2\n",
     );
     let out = dir.join("out");

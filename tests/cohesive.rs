@@ -287,20 +287,23 @@ fn sintering_densifies_faster_at_higher_pressure_and_strengthens() {
     );
 }
 
-/// A row of the plot: strain (%), σ_zz, coordination, adhesive fraction, stage.
+/// A row of the plot: strain, σ_zz, coordination, adhesive fraction, stage.
 type Point = (f64, f64, f64, f64, usize);
-type Lines = Vec<Vec<(f64, f64)>>;
 
 /// Writes `docs/tension.png` (or `$GRAINLAW_TENSION_PNG`): the compression–tension cycle
 /// of `data/scenes/uniaxial_tension.toml` as shipped (N = 500) for kc/k1 = 0, 0.5, 1, 2,
 /// σ_zz against ε_zz from the prepared state, the tensile branch enlarged, and the
-/// coordination and adhesive fraction on the tensile branch. Not a check (ignored):
+/// coordination and adhesive fraction on the tensile branch; every output row a marker,
+/// axes and units from `outputs::plot`. Not a check (ignored):
 /// `cargo test --release -p grainlaw --test cohesive -- --ignored tension_plot`.
 #[test]
 #[ignore]
 fn tension_plot() {
+    use grainlaw::outputs::plot::{self, Axis};
+    use grainlaw::scene::Dim;
     use plotters::prelude::*;
     let kcs = [0.0, 2.5e4, 5e4, 1e5];
+    let units = load_scene("uniaxial_tension").units;
     let runs: Vec<Outcome> = std::thread::scope(|s| {
         let handles: Vec<_> = kcs
             .iter()
@@ -323,13 +326,13 @@ fn tension_plot() {
     let path = std::env::var("GRAINLAW_TENSION_PNG")
         .map(PathBuf::from)
         .unwrap_or_else(|_| repo("docs/tension.png"));
-    grainlaw::outputs::plot::font().unwrap();
-    let root = BitMapBackend::new(&path, (1500, 480)).into_drawing_area();
+    plot::font().unwrap();
+    let root = BitMapBackend::new(&path, (1620, 470)).into_drawing_area();
     root.fill(&WHITE).unwrap();
-    let (plots, legend) = root.split_horizontally(1250);
+    let (plots, legend) = root.split_horizontally(1320);
+    let (plots, note) = plots.split_vertically(440);
     let panels = plots.split_evenly((1, 3));
-    let colours = [BLACK, BLUE, RGBColor(0, 150, 0), RED];
-    // (ε_zz in %, σ_zz, coordination, adhesive fraction) from the prepared state.
+    // (ε_zz, σ_zz, coordination, adhesive fraction) from the prepared state.
     let curves: Vec<Vec<Point>> = runs
         .iter()
         .map(|o| {
@@ -339,9 +342,8 @@ fn tension_plot() {
                 .filter(|r| r.stage > 0)
                 .map(|r| {
                     let t = &r.tensors;
-                    let e = 100.0 * (r.strain[(2, 2)] - e0);
                     (
-                        e,
+                        r.strain[(2, 2)] - e0,
                         t.stress[(2, 2)],
                         t.coordination,
                         r.adhesive_fraction,
@@ -359,108 +361,80 @@ fn tension_plot() {
             .map(|p| (p.0 - e0, p.1, p.2, p.3, p.4))
             .collect()
     };
-    let e_min = curves.iter().flatten().map(|p| p.0).fold(0.0, f64::min);
-    let e_max = curves.iter().flatten().map(|p| p.0).fold(0.0, f64::max);
-    let s_min = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::min);
-    let s_max = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::max);
-    let t_lo = 0.0;
-    let t_hi = curves
-        .iter()
-        .flat_map(|c| tensile(c))
-        .map(|p| p.0)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let draw = |area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
-                title: &str,
-                x_label: &str,
-                x: std::ops::Range<f64>,
-                y: std::ops::Range<f64>,
-                y_label: &str,
-                pick: &dyn Fn(&[Point]) -> Lines| {
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x, y)
-            .unwrap();
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .x_label_formatter(&|v| format!("{v:.2}"))
-            .y_label_formatter(&|v| {
-                format!("{v:.4}")
-                    .trim_end_matches('0')
-                    .trim_end_matches('.')
-                    .to_string()
-            })
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .x_labels(6)
-            .y_labels(8)
-            .draw()
-            .unwrap();
-        for (k, c) in curves.iter().enumerate() {
-            for (i, line) in pick(c).into_iter().enumerate() {
-                let style = colours[k].stroke_width(if i == 0 { 2 } else { 1 });
-                chart.draw_series(LineSeries::new(line, style)).unwrap();
+    // Per panel and run, the marker series: (points, filled circle or triangle).
+    type Markers = Vec<(Vec<(f64, f64)>, bool)>;
+    let draw =
+        |area: &plot::Area, title: &str, x: Axis, y: Axis, pick: &dyn Fn(&[Point]) -> Markers| {
+            let sets: Vec<Markers> = curves.iter().map(|c| pick(c)).collect();
+            let all = || sets.iter().flatten().flat_map(|(p, _)| p.iter().copied());
+            let xs = plot::axis_range(all().map(|p| p.0).chain([0.0]), 0.03);
+            let ys = plot::axis_range(all().map(|p| p.1).chain([0.0]), 0.05);
+            let mut chart = plot::chart(area, title, &x, &y, (xs, ys), &units, false).unwrap();
+            for (k, set) in sets.iter().enumerate() {
+                let c = plot::colour(k);
+                for (points, filled) in set {
+                    if *filled {
+                        chart
+                            .draw_series(points.iter().map(|&p| Circle::new(p, 2, c.filled())))
+                            .unwrap();
+                    } else {
+                        chart
+                            .draw_series(
+                                points
+                                    .iter()
+                                    .map(|&p| TriangleMarker::new(p, 3, c.stroke_width(1))),
+                            )
+                            .unwrap();
+                    }
+                }
             }
-        }
-    };
+        };
     draw(
         &panels[0],
         "compression, unloading, tension",
-        "axial strain ε_zz from the prepared state (%)",
-        (e_min - 0.02)..(e_max + 0.02),
-        (s_min * 1.05)..(s_max * 1.2 + 5.0),
-        "axial stress σ_zz (Pa), tension positive",
-        &|c| vec![c.iter().map(|p| (p.0, p.1)).collect()],
+        Axis::new("axial strain ε_zz from the prepared state", Dim::One),
+        Axis::new("axial stress σ_zz, tension positive", Dim::Stress),
+        &|c| vec![(c.iter().map(|p| (p.0, p.1)).collect(), true)],
     );
     draw(
         &panels[1],
         "the tensile branch",
-        "axial strain from the start of tension (%)",
-        t_lo..t_hi,
-        -5.0..(s_max * 1.1 + 5.0),
-        "axial stress σ_zz (Pa)",
-        &|c| vec![tensile(c).iter().map(|p| (p.0, p.1)).collect()],
+        Axis::new("axial strain from the start of tension", Dim::One),
+        Axis::new("axial stress σ_zz", Dim::Stress),
+        &|c| vec![(tensile(c).iter().map(|p| (p.0, p.1)).collect(), true)],
     );
     draw(
         &panels[2],
         "contact network in tension",
-        "axial strain from the start of tension (%)",
-        t_lo..t_hi,
-        0.0..7.0,
-        "coordination (thick), 10 × adhesive fraction (thin)",
+        Axis::new("axial strain from the start of tension", Dim::One),
+        Axis::new("coordination ●, 10 × adhesive fraction ▲", Dim::One),
         &|c| {
             let t = tensile(c);
             vec![
-                t.iter().map(|p| (p.0, p.2)).collect(),
-                t.iter().map(|p| (p.0, 10.0 * p.3)).collect(),
+                (t.iter().map(|p| (p.0, p.2)).collect(), true),
+                (t.iter().map(|p| (p.0, 10.0 * p.3)).collect(), false),
             ]
         },
     );
-    let text = |s: &str, x: i32, y: i32, size: u32| {
-        legend
-            .draw(&Text::new(s.to_string(), (x, y), ("sans-serif", size)))
-            .unwrap();
-    };
+    if let Some(n) = units.note(&[Dim::Stress]) {
+        plot::text(&note, &n, 12, 4, plot::TICK_FONT).unwrap();
+    }
+    let text = |s: &str, x: i32, y: i32, size: u32| plot::text(&legend, s, x, y, size).unwrap();
     text("adhesion kc/k1", 12, 40, 16);
     for (k, (kc, o)) in kcs.iter().zip(&runs).enumerate() {
         let y = 70 + 26 * k as i32;
         legend
-            .draw(&PathElement::new(
-                vec![(12, y + 8), (40, y + 8)],
-                colours[k].stroke_width(3),
-            ))
+            .draw(&Circle::new((26, y + 8), 4, plot::colour(k).filled()))
             .unwrap();
         let s = o.stages[3].tensile_strength.unwrap();
-        text(&format!("{} (strength {s:.1})", kc / 5e4), 48, y, 14);
+        let unit = units.symbol(Dim::Stress);
+        text(&format!("{} (strength {s:.1} {unit})", kc / 5e4), 48, y, 14);
     }
     for (i, line) in [
+        "DEM: one marker per output row",
         "hysteretic law, k1/k2 = 1/2,",
-        "μ = 0.5, N = 500, p0 = 100;",
-        "reduced units: k1 = 5e4, d = 1",
+        "μ = 0.5, N = 500, p0 = 100 σ₀;",
+        "k1 = 5e4 f₀/l₀, mean d = 1 l₀",
         "tension: σ_xx = σ_yy = 0,",
         "until failure (σ_1 < ½ peak)",
     ]

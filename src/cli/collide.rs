@@ -4,6 +4,7 @@
 //! `[contact]` tables of a file (`--law FILE.toml`), so every law a scene can name
 //! collides here too.
 
+use crate::scene::{Dim, Units};
 use grainlaw_rve::collision::{collide, CollisionMeasurement, CollisionSpec};
 use grainlaw_rve::contact::{
     ClosedForm, ContactSpec, CoulombSpec, HertzSpec, LinearSpec, MeanPair, NormalSpec,
@@ -145,6 +146,25 @@ impl CollideArgs {
         })
     }
 
+    /// The unit system of the plot: the `units` of a `--law` file, else SI (the flags').
+    fn units(&self) -> Result<Units, String> {
+        let Some(path) = &self.law else {
+            return Ok(Units::Si);
+        };
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("--law {}: {e}", path.display()))?;
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| format!("--law {}: {e}", path.display()))?;
+        match table.get("units") {
+            // Without `units` a law file is read in the flags' SI.
+            None => Ok(Units::Si),
+            Some(v) => {
+                Units::from_value(Some(v)).map_err(|e| format!("--law {}: {e}", path.display()))
+            }
+        }
+    }
+
     fn spec(&self) -> CollisionSpec {
         CollisionSpec {
             radius: self.radius,
@@ -178,27 +198,38 @@ pub fn run(args: &CollideArgs) -> Result<CollideReport, String> {
     let measured = collide(&*law, &args.spec()).map_err(|e| e.to_string())?;
     let analytic = law.closed_form(pair.m_red, pair.r_eff, args.speed, args.tangential_speed);
     if let Some(path) = &args.plot {
-        plot_loop(path, &contact, &measured)?;
+        plot_loop(path, &contact, &measured, &args.units()?)?;
     }
     Ok(CollideReport { measured, analytic })
 }
 
 /// The force–overlap loop: the normal force against the overlap at every step in
-/// contact, from touching (left, at zero) through the largest overlap and back.
+/// contact, from touching (left, at zero) through the largest overlap and back, one
+/// marker per step. The flags are in SI; a `--law` file may declare its `units`.
 fn plot_loop(
     path: &std::path::Path,
     contact: &ContactSpec,
     m: &CollisionMeasurement,
+    units: &Units,
 ) -> Result<(), String> {
-    let title = format!("normal force–overlap loop: {}", contact.normal.model());
-    crate::outputs::plot::panels(
+    use crate::outputs::plot::{panels, Axis, Panel, Series};
+    panels(
         path,
-        &[crate::outputs::plot::Panel {
-            title: &title,
-            x_label: "overlap δ [m]",
-            y_label: "normal force f_n [N] (repulsive positive)",
-            curves: vec![("collision", m.loop_samples.clone())],
+        &[Panel {
+            title: format!("normal force–overlap loop: {}", contact.normal.model()),
+            x: Axis::new("overlap δ", Dim::Length),
+            y: Axis::new("normal force f_n, repulsive positive", Dim::Force),
+            series: vec![Series::data(
+                format!(
+                    "engine, one marker per step ({} steps)",
+                    m.loop_samples.len()
+                ),
+                m.loop_samples.clone(),
+            )],
+            include_x: vec![0.0],
+            include_y: vec![0.0],
         }],
+        units,
     )
 }
 

@@ -11,9 +11,7 @@ use crate::driver::checkpoint::{self, Checkpointing, Position};
 use crate::driver::experiment::{Experiment, PrepProgress, ProgressFn, Row, StageReport};
 use crate::outputs::{atomically, plot, series};
 use crate::scene::Scene;
-use grainlaw_cg::invariants::{deviator, sym};
 use indicatif::{ProgressBar, ProgressStyle};
-use nalgebra::Matrix3;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -447,11 +445,18 @@ impl Runner<'_> {
         }
         let scene_toml = toml::to_string(self.scene).map_err(|e| e.to_string())?;
         if self.scene.output.netcdf {
-            series::write_netcdf(&exp.rows, &scene_toml, &self.out.join("series.nc"))?;
+            series::write_netcdf(
+                &exp.rows,
+                &scene_toml,
+                &self.scene.units,
+                &self.out.join("series.nc"),
+            )?;
         }
         let mut warnings = exp.warnings.clone();
         if self.scene.output.plot && exp.rows.len() > 1 {
-            if let Err(e) = plot_series(&self.out.join("plot.png"), &exp.rows) {
+            if let Err(e) =
+                plot::run_series(&self.out.join("plot.png"), &exp.rows, &self.scene.units)
+            {
                 warnings.push(e);
             }
         }
@@ -487,49 +492,4 @@ fn failure(exp: &Experiment, message: String) -> Failure {
         Some(_) => Failure::io(message),
         None => Failure::numerical(message),
     }
-}
-
-fn plot_series(path: &Path, rows: &[Row]) -> Result<(), String> {
-    let tests: Vec<&Row> = rows.iter().filter(|r| r.stage > 0).collect();
-    // Strain of the tests: from the prepared state on.
-    let prepared = rows
-        .iter()
-        .rfind(|r| r.stage == 0)
-        .map_or(Matrix3::zeros(), |r| r.strain);
-    let xs: Vec<f64> = tests
-        .iter()
-        .map(|r| {
-            let e = deviator(&sym(&(r.strain - prepared)));
-            (2.0 / 3.0 * e.component_mul(&e).sum()).sqrt()
-        })
-        .collect();
-    let pts = |f: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
-        tests.iter().zip(&xs).map(|(r, &x)| (x, f(r))).collect()
-    };
-    plot::panels(
-        path,
-        &[
-            plot::Panel {
-                title: "stress path",
-                x_label: "p",
-                y_label: "q",
-                curves: vec![(
-                    "q(p)",
-                    tests.iter().map(|r| (r.tensors.p, r.tensors.q)).collect(),
-                )],
-            },
-            plot::Panel {
-                title: "stress ratio",
-                x_label: "deviatoric strain",
-                y_label: "q/p",
-                curves: vec![("q/p", pts(&|r| r.tensors.stress_ratio))],
-            },
-            plot::Panel {
-                title: "fabric",
-                x_label: "deviatoric strain",
-                y_label: "signed deviatoric fabric",
-                curves: vec![("anisotropy", pts(&|r| r.tensors.anisotropy))],
-            },
-        ],
-    )
 }

@@ -3,12 +3,14 @@
 
 use super::{atomically, Table};
 use crate::driver::experiment::Row;
+use crate::scene::Units;
 use grainlaw_cg::invariants::{six, COMPONENTS};
 use nalgebra::Matrix3;
 use polars::prelude::ParquetWriter;
 use std::path::Path;
 
-/// A column: name, unit (SI for an SI scene), meaning, and how a row gives it.
+/// A column: name, unit tag (the SI symbol; `Units::cf` turns it into the scene's
+/// unit), meaning, and how a row gives it.
 pub struct ColumnDef {
     pub name: String,
     pub unit: &'static str,
@@ -142,9 +144,39 @@ pub fn write_parquet(table: &Table, path: &Path) -> Result<(), String> {
     })
 }
 
+/// The unit attributes of a NetCDF variable with unit tag `tag`: CF `units` from the
+/// scene's system (`Pa`, `m`, `s`, `J`, `1`; in reduced units the scale in SI, or `1`
+/// with `reduced_units` naming the scale the value is a multiple of).
+pub fn put_units(
+    v: &mut netcdf::VariableMut,
+    tag: &str,
+    units: &Units,
+) -> Result<(), netcdf::Error> {
+    v.put_attribute("units", units.cf(tag))?;
+    if let Some(r) = units.reference(tag) {
+        v.put_attribute("reduced_units", r)?;
+    }
+    Ok(())
+}
+
+/// The global attributes of the unit system (`units_system`, and the reference scales
+/// in reduced units).
+pub fn put_unit_attributes(file: &mut netcdf::FileMut, units: &Units) -> Result<(), netcdf::Error> {
+    for (name, value) in units.attributes() {
+        file.add_attribute(name, value)?;
+    }
+    Ok(())
+}
+
 /// `series.nc`: dimension `time` (one entry per row), one variable per column with its
-/// `units` and `long_name`, and the scene as run (TOML) as a global attribute.
-pub fn write_netcdf(rows: &[Row], scene_toml: &str, path: &Path) -> Result<(), String> {
+/// CF `units` (from the scene's unit system) and `long_name`, and the scene as run
+/// (TOML) as a global attribute.
+pub fn write_netcdf(
+    rows: &[Row],
+    scene_toml: &str,
+    units: &Units,
+    path: &Path,
+) -> Result<(), String> {
     atomically(path, |tmp| {
         let e = |err: netcdf::Error| format!("{}: {err}", path.display());
         let mut file = netcdf::create(tmp).map_err(e)?;
@@ -153,10 +185,11 @@ pub fn write_netcdf(rows: &[Row], scene_toml: &str, path: &Path) -> Result<(), S
         file.add_attribute("grainlaw_version", env!("CARGO_PKG_VERSION"))
             .map_err(e)?;
         file.add_attribute("scene", scene_toml).map_err(e)?;
+        put_unit_attributes(&mut file, units).map_err(e)?;
         file.add_dimension("time", rows.len()).map_err(e)?;
         for c in columns() {
             let mut v = file.add_variable::<f64>(&c.name, &["time"]).map_err(e)?;
-            v.put_attribute("units", c.unit).map_err(e)?;
+            put_units(&mut v, c.unit, units).map_err(e)?;
             v.put_attribute("long_name", c.meaning.as_str())
                 .map_err(e)?;
             let data: Vec<f64> = rows.iter().map(|r| (c.value)(r)).collect();

@@ -9,9 +9,11 @@ pub mod generate;
 mod legacy;
 pub use legacy::check_contact;
 mod stage;
+pub mod units;
 
 pub use condition::{largest_principal, Condition, Observed, Threshold};
 pub use stage::{Component, Control, Direction, Path, Stage};
+pub use units::{Dim, Units};
 
 use grainlaw_rve::contact::{ContactSpec, MeanPair};
 use grainlaw_rve::Law;
@@ -25,6 +27,9 @@ pub struct Scene {
     pub seed: u64,
     /// Threads (0: all cores).
     pub threads: usize,
+    /// What the numbers mean: `"SI"`, `"reduced"` (the default), or reduced with the
+    /// SI values of its scales (`units.rs`); axis labels and NetCDF `units` follow it.
+    pub units: Units,
     pub particles: ParticleSpec,
     pub contact: ContactSpec,
     pub time_step: TimeStep,
@@ -39,6 +44,7 @@ impl Default for Scene {
         Scene {
             seed: 1,
             threads: 0,
+            units: Units::default(),
             particles: ParticleSpec::default(),
             contact: ContactSpec::default(),
             time_step: TimeStep::default(),
@@ -329,6 +335,8 @@ impl Scene {
         if let Some(contact) = table.get("contact") {
             legacy::check_contact(contact)?;
         }
+        // Checked before serde, which would only say that no form matched.
+        Units::from_value(table.get("units"))?;
         if let Some(toml::Value::Array(stages)) = table.get("stage") {
             for (k, stage) in stages.iter().enumerate() {
                 check_controls(k, stage)?;

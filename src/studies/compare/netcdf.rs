@@ -5,7 +5,7 @@
 
 use super::file::{CompareFile, Preparation};
 use super::stats::{series, Analysis, GRID};
-use crate::outputs::atomically;
+use crate::outputs::{atomically, series};
 use crate::studies::table::path_name;
 use std::path::Path;
 
@@ -19,6 +19,7 @@ pub fn write_netcdf(file: &CompareFile, a: &Analysis, path: &Path) -> Result<(),
             .map_err(e)?;
         nc.add_attribute("compare", file.text.as_str()).map_err(e)?;
         nc.add_attribute("seeds", file.seeds as u64).map_err(e)?;
+        series::put_unit_attributes(&mut nc, &file.base.units).map_err(e)?;
         nc.add_attribute(
             "conventions",
             "stress tension positive, p compression positive; strain logarithmic from the \
@@ -92,7 +93,7 @@ pub fn write_netcdf(file: &CompareFile, a: &Analysis, path: &Path) -> Result<(),
                             &["variant", "strain"],
                         )
                         .map_err(e)?;
-                    v.put_attribute("units", q.unit).map_err(e)?;
+                    series::put_units(&mut v, q.unit, &file.base.units).map_err(e)?;
                     v.put_attribute("long_name", format!("{}: {what}", q.meaning))
                         .map_err(e)?;
                     v.put_values(&data, ..).map_err(e)?;

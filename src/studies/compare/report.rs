@@ -4,9 +4,8 @@
 //! polar plot per variant of the contact-normal density at the peak of q/p and at the
 //! end of the path.
 //!
-//! `outputs::plot::panels` draws plain curves with the legend on the data; bands,
-//! polar panels and a legend outside the data are drawn here with plotters directly,
-//! with the same font (`plot::font`).
+//! Bands and polar panels are drawn here on `plot::chart` (the shared ticks, ranges
+//! and unit labels), with the palette and legend helpers of `outputs::plot`.
 
 use super::file::CompareFile;
 use super::stats::{
@@ -14,69 +13,24 @@ use super::stats::{
     COORDINATION_CORRECTED, PHI, STRESS_RATIO,
 };
 use crate::driver::control::stage_control;
-use crate::outputs::plot;
+use crate::outputs::plot::{self, Axis};
+use crate::scene::{Dim, Units};
 use crate::studies::table::path_name;
 use grainlaw_cg::invariants::COMPONENTS;
 use nalgebra::Matrix3;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::Path;
-
-/// Tableau's ten colours: distinct in print and for the common colour blindnesses.
-const COLOURS: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(140, 86, 75),
-    RGBColor(23, 190, 207),
-    RGBColor(127, 127, 127),
-];
 
 const PANEL_W: u32 = 430;
 const PANEL_H: u32 = 360;
 const LEGEND_W: u32 = 330;
 const POLAR: u32 = 340;
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+use plot::Area;
 
 fn colour(v: usize) -> RGBColor {
-    COLOURS[v % COLOURS.len()]
-}
-
-/// A tick label that never runs into its neighbours: scientific notation for very
-/// large or small magnitudes, else as many decimals as the axis span needs (trailing
-/// zeros dropped).
-pub fn tick(v: f64, span: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return "0".into();
-    }
-    let m = v.abs();
-    if !(1e-3..1e4).contains(&m) {
-        return format!("{v:.1e}");
-    }
-    let decimals = (2 - span.max(1e-12).log10().floor() as i32).clamp(0, 8) as usize;
-    let s = format!("{v:.decimals$}");
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    };
-    if s == "-0" {
-        "0".into()
-    } else {
-        s
-    }
-}
-
-fn span(lo: f64, hi: f64) -> std::ops::Range<f64> {
-    if !(lo.is_finite() && hi.is_finite()) {
-        return 0.0..1.0;
-    }
-    let pad = ((hi - lo) * 0.06).max(1e-9 * hi.abs().max(1.0));
-    (lo - pad)..(hi + pad)
+    plot::colour(v)
 }
 
 /// One curve of one variant: (x, mean, sem) with finite mean.
@@ -92,6 +46,7 @@ struct CurvePanel<'a> {
     title: String,
     x_label: &'a str,
     y_label: &'a str,
+    y_dim: Dim,
     /// Series indices drawn: the first solid, a second dashed.
     series: &'a [usize],
 }
@@ -101,6 +56,7 @@ fn draw_curves(
     panel: &CurvePanel,
     grid: &[f64],
     variants: &[VariantPath],
+    units: &Units,
 ) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| e.to_string();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -112,32 +68,19 @@ fn draw_curves(
             }
         }
     }
-    let ys = span(lo, hi);
+    let ys = plot::axis_range([lo, hi], 0.06);
     let x_end = grid.last().copied().unwrap_or(1.0);
     // The whole path: from the prepared state to the strain end.
     let xs = 0.0..x_end;
-    let (x_span, y_span) = (xs.end - xs.start, ys.end - ys.start);
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, ("sans-serif", 17))
-        .margin(10)
-        .margin_right(22)
-        .x_label_area_size(48)
-        .y_label_area_size(72)
-        .build_cartesian_2d(xs, ys)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc(panel.x_label)
-        .y_desc(panel.y_label)
-        .x_labels(5)
-        .y_labels(6)
-        .x_label_formatter(&|v| tick(*v, x_span))
-        .y_label_formatter(&|v| tick(*v, y_span))
-        .label_style(("sans-serif", 13))
-        .axis_desc_style(("sans-serif", 14))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(|e| err(&e))?;
+    let mut chart = plot::chart(
+        area,
+        &panel.title,
+        &Axis::new(panel.x_label, Dim::One),
+        &Axis::new(panel.y_label, panel.y_dim),
+        (xs, ys),
+        units,
+        false,
+    )?;
     for (v, vp) in variants.iter().enumerate() {
         let c = colour(v);
         for (j, &k) in panel.series.iter().enumerate() {
@@ -183,32 +126,16 @@ fn draw_polar(area: &Area, title: &str, vp: &VariantPath, c: RGBColor) -> Result
     let r = r_max * 1.08;
     text(area, title, 54, 6, 15)?;
     let inner = area.margin(26, 8, 8, 8);
-    let build = |rx: f64| {
-        ChartBuilder::on(&inner)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-rx..rx, -r..r)
-    };
     // Equal scales on both axes, so that the isotropic density is a circle.
-    let (w, h) = build(r)
-        .map_err(|e| err(&e))?
-        .plotting_area()
-        .dim_in_pixel();
-    let rx = r * w as f64 / h.max(1) as f64;
-    let mut chart = build(rx).map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("x: density × sin θ (–)")
-        .y_desc("z: density × cos θ (–)")
-        .x_labels(5)
-        .y_labels(5)
-        .x_label_formatter(&|v| tick(*v, 2.0 * rx))
-        .y_label_formatter(&|v| tick(*v, 2.0 * r))
-        .label_style(("sans-serif", 12))
-        .axis_desc_style(("sans-serif", 13))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(|e| err(&e))?;
+    let mut chart = plot::chart(
+        &inner,
+        "",
+        &Axis::new("x: density × sin θ", Dim::One),
+        &Axis::new("z: density × cos θ", Dim::One),
+        (-r..r, -r..r),
+        &Units::Si,
+        true,
+    )?;
     let ring = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
         (0..=180)
             .map(|k| {
@@ -293,8 +220,7 @@ fn draw_polar(area: &Area, title: &str, vp: &VariantPath, c: RGBColor) -> Result
 }
 
 fn text(area: &Area, s: &str, x: i32, y: i32, size: u32) -> Result<(), String> {
-    area.draw(&Text::new(s.to_string(), (x, y), ("sans-serif", size)))
-        .map_err(|e| e.to_string())
+    plot::text(area, s, x, y, size)
 }
 
 fn legend(area: &Area, file: &CompareFile) -> Result<(), String> {
@@ -337,8 +263,8 @@ fn legend(area: &Area, file: &CompareFile) -> Result<(), String> {
 fn strain_label(stage: &crate::scene::Stage) -> String {
     let c = stage_control(stage, stage.rate, &Matrix3::zeros(), 1.0);
     match c.drive {
-        Some(k) => format!("strain |Δε_{}| from the prepared state (–)", COMPONENTS[k]),
-        None => "deviatoric strain from the prepared state (–)".into(),
+        Some(k) => format!("strain |Δε_{}| from the prepared state", COMPONENTS[k]),
+        None => "deviatoric strain from the prepared state".into(),
     }
 }
 
@@ -361,25 +287,29 @@ pub fn report(file: &CompareFile, a: &Analysis, path: &Path) -> Result<(), Strin
             CurvePanel {
                 title: format!("{name}: stress ratio"),
                 x_label: &x_label,
-                y_label: "q/p (–)",
+                y_label: "q/p",
+                y_dim: Dim::One,
                 series: &[STRESS_RATIO],
             },
             CurvePanel {
                 title: format!("{name}: volume fraction"),
                 x_label: &x_label,
-                y_label: "φ (–)",
+                y_label: "φ",
+                y_dim: Dim::One,
                 series: &[PHI],
             },
             CurvePanel {
                 title: format!("{name}: coordination"),
                 x_label: &x_label,
-                y_label: "contacts per particle (–)",
+                y_label: "contacts per particle",
+                y_dim: Dim::One,
                 series: &[COORDINATION, COORDINATION_CORRECTED],
             },
             CurvePanel {
                 title: format!("{name}: contact-normal anisotropy"),
                 x_label: &x_label,
-                y_label: "a_c (–)",
+                y_label: "a_c",
+                y_dim: Dim::One,
                 series: &[CONTACT_ANISOTROPY],
             },
         ];
@@ -387,7 +317,8 @@ pub fn report(file: &CompareFile, a: &Analysis, path: &Path) -> Result<(), Strin
             let area = root
                 .clone()
                 .shrink((k as u32 * PANEL_W, top), (PANEL_W, PANEL_H));
-            draw_curves(&area, panel, &a.grids[p], &a.paths[p]).map_err(|e| err(&e))?;
+            draw_curves(&area, panel, &a.grids[p], &a.paths[p], &file.base.units)
+                .map_err(|e| err(&e))?;
         }
         let area = root.clone().shrink((4 * PANEL_W, top), (LEGEND_W, PANEL_H));
         legend(&area, file).map_err(|e| err(&e))?;
@@ -406,25 +337,4 @@ pub fn report(file: &CompareFile, a: &Analysis, path: &Path) -> Result<(), Strin
         }
     }
     root.present().map_err(|e| err(&e))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::tick;
-
-    #[test]
-    fn ticks_are_short_and_distinct() {
-        // Ticks a fifth of the span apart stay distinct with the decimals chosen.
-        for (lo, step) in [(0.62, 0.005), (0.0, 0.02), (4.0, 0.5), (100.0, 50.0)] {
-            let labels: Vec<String> = (0..6)
-                .map(|k| tick(lo + k as f64 * step, 5.0 * step))
-                .collect();
-            let mut d = labels.clone();
-            d.dedup();
-            assert_eq!(d.len(), labels.len(), "{labels:?}");
-            assert!(labels.iter().all(|l| l.len() <= 7), "{labels:?}");
-        }
-        assert_eq!(tick(2.5e5, 1e5), "2.5e5");
-        assert_eq!(tick(2e-4, 1e-4), "2.0e-4");
-    }
 }

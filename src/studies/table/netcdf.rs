@@ -25,13 +25,14 @@ pub fn write_netcdf(
             .map_err(e)?;
         file.add_attribute("sweep", sweep.text.as_str())
             .map_err(e)?;
+        series::put_unit_attributes(&mut file, &sweep.base.units).map_err(e)?;
         file.add_attribute("conventions", "stress tension positive; strain logarithmic, compression negative; Mandel order xx yy zz yz xz xy")
             .map_err(e)?;
         file.add_dimension("state", results.len()).map_err(e)?;
         file.add_dimension("strain", GRID).map_err(e)?;
         for (name, unit, meaning, values) in cols {
             let mut v = file.add_variable::<f64>(name, &["state"]).map_err(e)?;
-            v.put_attribute("units", *unit).map_err(e)?;
+            series::put_units(&mut v, unit, &sweep.base.units).map_err(e)?;
             v.put_attribute("long_name", meaning.as_str()).map_err(e)?;
             v.put_values(values, ..).map_err(e)?;
         }
@@ -71,7 +72,7 @@ pub fn write_netcdf(
                 let mut v = file
                     .add_variable::<f64>(&format!("{name}_{}", c.name), &["state", "strain"])
                     .map_err(e)?;
-                v.put_attribute("units", c.unit).map_err(e)?;
+                series::put_units(&mut v, c.unit, &sweep.base.units).map_err(e)?;
                 v.put_attribute("long_name", c.meaning.as_str())
                     .map_err(e)?;
                 v.put_values(&data, ..).map_err(e)?;
