@@ -192,7 +192,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         let reach = touch + law.reach(k.radius[i], k.radius[j], &pair.history);
         let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
         if d2 >= reach * reach {
-            if !(prev_d2 < reach * reach) {
+            if prev_d2.is_nan() || prev_d2 >= reach * reach {
                 *o = PairForce::default();
                 pair.history = Default::default();
                 return false;
