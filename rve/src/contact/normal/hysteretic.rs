@@ -138,6 +138,33 @@ impl Hysteretic {
         2.0 * c / ((a * a * d * d + 4.0 * a * c).sqrt() - a * d)
     }
 
+    /// The contact's force from f_hys = `hys` at the end of a step that moved the
+    /// history from `before` to `h`: the attraction and the dashpot added, the plastic
+    /// work and the dashpot's dissipation accounted, the Coulomb load augmented by the
+    /// adhesion (kc δ + f_a).
+    #[inline(always)]
+    pub fn normal_force(
+        &self,
+        s: &ContactState,
+        before: &PlasticHistory,
+        h: &PlasticHistory,
+        hys: f64,
+        dt: f64,
+        d: &mut Dissipation,
+    ) -> NormalForce {
+        if h != before && dt > 0.0 {
+            d.plastic += self.plastic_work(s, before, h, hys);
+        }
+        let f = hys - self.attraction;
+        let dashpot = self.dashpot.of(s.m_red) * s.overlap_rate;
+        let total = f + dashpot;
+        d.viscous += dashpot * s.overlap_rate * dt;
+        NormalForce {
+            force: total,
+            friction_load: (total + self.kc * s.overlap + self.attraction).max(0.0),
+        }
+    }
+
     /// The plastic overlap δ0 = (1 − k1/k2) δ_max of a contact with history `h`.
     pub fn plastic_overlap(&self, s: &ContactState, h: &PlasticHistory) -> f64 {
         let k2 = self.unloading_stiffness(h.max_overlap, self.flow_limit(s.r_eff));
@@ -209,17 +236,7 @@ impl NormalLaw for Hysteretic {
     ) -> NormalForce {
         let before = *h;
         let hys = self.elastic_force(s, h);
-        if *h != before && dt > 0.0 {
-            d.plastic += self.plastic_work(s, &before, h, hys);
-        }
-        let f = hys - self.attraction;
-        let dashpot = self.dashpot.of(s.m_red) * s.overlap_rate;
-        let total = f + dashpot;
-        d.viscous += dashpot * s.overlap_rate * dt;
-        NormalForce {
-            force: total,
-            friction_load: (total + self.kc * s.overlap + self.attraction).max(0.0),
-        }
+        self.normal_force(s, &before, h, hys, dt, d)
     }
 
     /// The long-range tail −f_a (1 + δ/s_c) over the gap −δ < s_c.

@@ -95,16 +95,7 @@ impl NormalLaw for Sinter {
         }
         // The neck's growth releases the stored energy f Δδ0 = f² dt/η (viscous flow
         // of the neck), counted with the hysteresis as plastic work.
-        if *h != before && dt > 0.0 {
-            d.plastic += law.plastic_work(s, &before, h, f);
-        }
-        let dashpot = law.dashpot.of(s.m_red) * s.overlap_rate;
-        let total = f + dashpot;
-        d.viscous += dashpot * s.overlap_rate * dt;
-        NormalForce {
-            force: total,
-            friction_load: (total + law.kc * s.overlap).max(0.0),
-        }
+        law.normal_force(s, &before, h, f, dt, d)
     }
 
     fn contact_time(&self, m_red: f64, r_eff: f64, speed: f64) -> f64 {
