@@ -23,6 +23,7 @@ use std::time::{Duration, Instant};
 const BAD_INPUT: i32 = 2;
 const INTERRUPTED: i32 = 3;
 const UNPREPARED: i32 = 5;
+const IO: i32 = 6;
 
 /// 100 frictional spheres, a triaxial compression and an unloading, each with its
 /// stage friction (the law's coefficients are set again on resume), VTK frames (their
@@ -115,8 +116,8 @@ fn reference() -> &'static PathBuf {
 }
 
 /// Starts the run with a checkpoint every 0.1 s and returns once it has written one
-/// inside the first stage and gone on past it (the child still running).
-fn run_until_mid_stage(scene: &Path, out: &Path) -> Child {
+/// where `wanted` says (the child still running).
+fn run_until(scene: &Path, out: &Path, wanted: impl Fn(&Position) -> bool, what: &str) -> Child {
     let hash = checkpoint::scene_hash(&Scene::from_toml(SCENE).unwrap());
     let mut child = grainlaw_run(scene, out, &["--checkpoint-minutes", "0.00167"])
         .spawn()
@@ -126,20 +127,31 @@ fn run_until_mid_stage(scene: &Path, out: &Path) -> Child {
     loop {
         assert!(
             child.try_wait().unwrap().is_none(),
-            "the run ended before a checkpoint inside its first stage"
+            "the run ended before a checkpoint {what}"
         );
         assert!(
             t0.elapsed() < Duration::from_secs(40),
-            "no checkpoint in 40 s"
+            "no checkpoint {what} in 40 s"
         );
         // Renamed into place whole: a read sees the previous checkpoint or this one.
         if let Ok((saved, _)) = checkpoint::read(&path, hash) {
-            if let Position::Stage { index: 0, .. } = saved.at {
+            if wanted(&saved.at) {
                 break;
             }
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    child
+}
+
+/// [`run_until`] a checkpoint inside the first stage, and gone on past it.
+fn run_until_mid_stage(scene: &Path, out: &Path) -> Child {
+    let child = run_until(
+        scene,
+        out,
+        |at| matches!(at, Position::Stage { index: 0, .. }),
+        "inside its first stage",
+    );
     // Past the checkpoint: steps that the resumed run must take again.
     std::thread::sleep(Duration::from_millis(150));
     child
@@ -246,6 +258,73 @@ fn sigterm_mid_stage_exits_interrupted_keeps_outputs_and_resumes() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// SIGKILL during the preparation, then `--resume`: the preparation continues from its
+/// checkpoint (its servo, its relaxation phase and its step count are in it) and the
+/// outputs are the uninterrupted run's. The same run shows the output folder's lock
+/// (issue 15, case 8): while the run lives, a second run and a `--resume` into its folder
+/// are refused with the I/O exit code and the live process named, and nothing of the
+/// live run is touched; the SIGKILL leaves the lock of a dead process, which the
+/// `--resume` takes over (it does not refuse forever).
+#[test]
+fn sigkill_in_the_preparation_then_resume_is_bit_identical_and_the_lock_is_taken_over() {
+    reference();
+    let dir = fresh_dir("sigkill_prep");
+    let scene = write_scene(&dir, SCENE);
+    let out = dir.join("out");
+    let mut child = run_until(
+        &scene,
+        &out,
+        |at| matches!(at, Position::Preparation(_)),
+        "inside the preparation",
+    );
+    let lock = out.join(grainlaw::cli::outdir::LOCK);
+    let record = std::fs::read_to_string(&lock).unwrap();
+    assert!(
+        record.starts_with(&format!("{} ", child.id())),
+        "the lock names the live run: {record:?}"
+    );
+    for extra in [&["--resume"][..], &[]] {
+        let (code, err) = finish(&mut grainlaw_run(&scene, &out, extra));
+        assert_eq!(code, Some(IO), "{extra:?} into a live run's folder: {err}");
+        assert!(
+            err.contains("in use by another grainlaw run") && err.contains(&child.id().to_string()),
+            "{err}"
+        );
+    }
+    assert!(child.try_wait().unwrap().is_none(), "the live run goes on");
+    assert!(
+        out.join(checkpoint::FILE).exists(),
+        "its checkpoint is left alone"
+    );
+    std::thread::sleep(Duration::from_millis(150));
+    child.kill().unwrap();
+    assert_eq!(child.wait().unwrap().signal(), Some(9));
+    assert!(lock.exists(), "a SIGKILL leaves the lock behind");
+    let hash = checkpoint::scene_hash(&Scene::from_toml(SCENE).unwrap());
+    let (saved, _) = checkpoint::read(&out.join(checkpoint::FILE), hash).unwrap();
+    let Position::Preparation(progress) = saved.at else {
+        panic!(
+            "the checkpoint left is not in the preparation: {}",
+            saved.at.describe()
+        );
+    };
+    let prep_steps = summary(reference())["stages"][0]["steps"].as_u64().unwrap();
+    assert!(
+        progress.steps() > 0 && progress.steps() < prep_steps,
+        "killed in the preparation: {} of {prep_steps} steps",
+        progress.steps()
+    );
+    let (code, err) = finish(&mut grainlaw_run(&scene, &out, &["--resume"]));
+    assert_eq!(code, Some(0), "the dead run's lock is taken over: {err}");
+    assert!(
+        err.contains("resuming from") && err.contains("in the preparation"),
+        "{err}"
+    );
+    assert_same_as_reference(&out);
+    assert!(!lock.exists(), "released at the end");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// No checkpoint, a checkpoint of another scene (another seed), a damaged one: each
 /// refused with exit 2 and the reason; the checkpoint's own scene resumes (here into
 /// the same unconverged preparation, exit 5: the continuation is deterministic).
@@ -317,10 +396,11 @@ fn grainlaw_table(sweep: &Path, out: &Path, extra: &[&str]) -> Command {
     cmd
 }
 
-/// `grainlaw table` killed with SIGKILL once a path has finished: `--resume` takes the
-/// prepared states and the finished paths from `checkpoints/` (and says how many), runs
-/// the rest from the same states, and writes the table and the paths of the sweep
-/// uninterrupted, byte for byte.
+/// `grainlaw table` killed with SIGKILL during a path, once another has finished:
+/// `--resume` takes the prepared states and exactly the finished paths from
+/// `checkpoints/` (and says how many: none is run again), runs the path that was cut
+/// from its start (its state) and the rest, and writes the table and the paths of the
+/// sweep uninterrupted, byte for byte.
 #[test]
 fn table_killed_mid_sweep_resumes_with_what_it_finished() {
     let dir = fresh_dir("table");
@@ -355,6 +435,17 @@ fn table_killed_mid_sweep_resumes_with_what_it_finished() {
     child.kill().unwrap();
     assert_eq!(child.wait().unwrap().signal(), Some(9));
     assert!(!out.join("table.csv").exists());
+    // With one thread the paths run one after the other: the kill came during a path,
+    // with at least one finished (kept whole: written under a temporary name, renamed).
+    let kept = std::fs::read_dir(&store)
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n.starts_with("path_") && n.ends_with(".bin")
+        })
+        .count();
+    assert!((1..3).contains(&kept), "{kept} of 3 paths kept at the kill");
 
     let (code, err) = finish(&mut grainlaw_table(&sweep, &out, &["--resume"]));
     assert_eq!(code, Some(0), "{err}");
@@ -365,7 +456,9 @@ fn table_killed_mid_sweep_resumes_with_what_it_finished() {
         .and_then(|s| s.rsplit(' ').next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("how many paths were taken: {err}"));
-    assert!(runs >= 1, "{err}");
+    // Every kept path is taken (not run again); the one cut in its middle and those
+    // not started are run from their prepared state.
+    assert_eq!(runs, kept, "{err}");
     let mut files = vec!["table.csv".to_string(), "params.json".to_string()];
     for p in [200, 400, 800] {
         files.push(format!("paths/triaxial_p{p}.csv"));
@@ -376,5 +469,49 @@ fn table_killed_mid_sweep_resumes_with_what_it_finished() {
         assert!(a == b, "{f} differs from the sweep uninterrupted");
     }
     assert!(!store.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The lock's record of a live run is `pid host start`: a second claim of a folder a
+/// live run holds is refused, naming it; a record whose pid exists but started at
+/// another time (the pid reused after the run died: a lock that would otherwise refuse
+/// until that unrelated process ends) and a record of a killed process not yet reaped
+/// (a zombie) are taken over.
+#[test]
+fn a_stale_lock_of_a_reused_pid_or_a_zombie_is_taken_over() {
+    use grainlaw::cli::outdir::{OutDir, LOCK};
+    let dir = fresh_dir("lock");
+    let lock = dir.join(LOCK);
+    let (held, _) = OutDir::claim(&dir, &[]).unwrap();
+    let record = std::fs::read_to_string(&lock).unwrap();
+    let fields: Vec<&str> = record.split_whitespace().collect();
+    assert_eq!(fields.len(), 3, "pid host start: {record:?}");
+    assert_eq!(fields[0], std::process::id().to_string());
+    let err = OutDir::claim(&dir, &[]).unwrap_err();
+    assert!(
+        err.message.contains("in use by another grainlaw run"),
+        "{}",
+        err.message
+    );
+    drop(held);
+    assert!(!lock.exists(), "released when dropped");
+
+    // This (live) process's pid, with a start time it does not have.
+    std::fs::write(&lock, format!("{} {} 1", fields[0], fields[1])).unwrap();
+    let (claim, _) = OutDir::claim(&dir, &[]).expect("a reused pid's lock is taken over");
+    drop(claim);
+
+    // A child that has exited and is not waited for stays a zombie.
+    let mut child = Command::new("true").spawn().unwrap();
+    let stat = format!("/proc/{}/stat", child.id());
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(&stat).is_ok_and(|s| s.contains(") Z ")) {
+        assert!(t0.elapsed() < Duration::from_secs(10), "no zombie");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::fs::write(&lock, format!("{} {}", child.id(), fields[1])).unwrap();
+    let (claim, _) = OutDir::claim(&dir, &[]).expect("a zombie's lock is taken over");
+    drop(claim);
+    child.wait().unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }

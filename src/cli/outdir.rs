@@ -68,9 +68,13 @@ impl Drop for OutDir {
     }
 }
 
-/// This process, as the lock records it: `pid host`.
+/// This process, as the lock records it: `pid host start`, `start` the process's start
+/// time in clock ticks since boot (`/proc/PID/stat`, field 22), so that a pid reused by
+/// another process after the run died is not taken for the run.
 fn owner() -> String {
-    format!("{} {}", std::process::id(), host())
+    let pid = std::process::id();
+    let start = process(pid).map_or(String::new(), |(_, t)| t);
+    format!("{pid} {} {start}", host())
 }
 
 fn host() -> String {
@@ -79,22 +83,39 @@ fn host() -> String {
         .unwrap_or_default()
 }
 
-/// Whether the run that wrote `record` (`pid host`) still runs: only a process on this
-/// host can be checked; one elsewhere (a shared file system) counts as running.
+/// A process of this host: its state letter and start time (fields 3 and 22 of
+/// `/proc/PID/stat`, read after the command name, which may hold spaces); None when
+/// there is no such process.
+fn process(pid: u32) -> Option<(char, String)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let state = fields.first()?.chars().next()?;
+    Some((state, fields.get(19)?.to_string()))
+}
+
+/// Whether the run that wrote `record` (`pid host [start]`) still runs: a process of
+/// this pid exists, is not a zombie (killed, not yet reaped) and started when the
+/// record says (a record without a start time, of an older grainlaw, is taken on the
+/// pid alone). Only a process on this host can be checked; one elsewhere (a shared
+/// file system) counts as running.
 fn holder_alive(record: &str) -> bool {
     let mut parts = record.split_whitespace();
-    let (Some(pid), host_of) = (parts.next(), parts.next().unwrap_or("")) else {
+    let (Some(pid), host_of, start) = (parts.next(), parts.next().unwrap_or(""), parts.next())
+    else {
         return false;
     };
     if host_of != host() {
         return true;
     }
-    pid.parse::<u32>()
-        .is_ok_and(|pid| Path::new("/proc").join(pid.to_string()).exists())
+    let Some((state, started)) = pid.parse::<u32>().ok().and_then(process) else {
+        return false;
+    };
+    !matches!(state, 'Z' | 'X') && start.is_none_or(|s| s == started)
 }
 
-/// Creates the lock file exclusively; a lock of a dead run (killed with SIGKILL) is
-/// taken over, a live one refused.
+/// Creates the lock file exclusively; a lock of a dead run (killed with SIGKILL, or
+/// whose pid now belongs to another process) is taken over, a live one refused.
 fn take_lock(dir: &Path, lock: &Path) -> Result<(), Failure> {
     use std::io::Write;
     for _ in 0..2 {
@@ -113,10 +134,19 @@ fn take_lock(dir: &Path, lock: &Path) -> Result<(), Failure> {
                 if holder_alive(&record) {
                     return Err(Failure::io(format!(
                         "--out {} is in use by another grainlaw run (process {}; lock file {}); \
-                         wait for it to end or choose another --out",
+                         wait for it to end or choose another --out{}",
                         dir.display(),
                         record.trim(),
-                        lock.display()
+                        lock.display(),
+                        if record.split_whitespace().nth(1) == Some(host().as_str()) {
+                            String::new()
+                        } else {
+                            format!(
+                                " (it ran on another host, where this one cannot see whether \
+                                 it still runs: if it does not, remove {})",
+                                lock.display()
+                            )
+                        }
                     )));
                 }
                 // A dead run's lock: remove it and try once more (another run may win).
