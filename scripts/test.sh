@@ -2,7 +2,7 @@
 # The whole test suite, set-up included (README's test command; .ci/run runs exactly
 # this): the Rust tests, then the downstream checks: `grainlaw table` on a small sweep,
 # the scikit-fem programs that solve with its tables (tests/fem/check_table.py,
-# check_plastic.py) and the one-element OpenSees test of its materials.
+# check_plastic.py, check_footing.py) and the one-element OpenSees test of its materials.
 # Ends with one total line, counting each downstream check as one test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,8 +13,9 @@ trap 'rm -rf "$log" "$fem"' EXIT
 status=0
 cargo test --release --workspace 2>&1 | tee "$log" || status=$?
 # The downstream checks, each counted as one test: the elastic table
-# (check_table.py), the calibrated elasto-plastic law (check_plastic.py) and the
-# OpenSees materials written by the table (opensees/triaxial.py, one element).
+# (check_table.py), the calibrated elasto-plastic law (check_plastic.py), the strip
+# footing to failure on it (check_footing.py) and the OpenSees materials written by
+# the table (opensees/triaxial.py, one element).
 fem_passed=0
 fem_failed=0
 check() {
@@ -31,10 +32,11 @@ check() {
 if ./target/release/grainlaw table tests/fem/small_sweep.toml --out "$fem" --quiet; then
     check check_table .venv-fem/bin/python tests/fem/check_table.py "$fem"
     check check_plastic .venv-fem/bin/python tests/fem/check_plastic.py "$fem"
+    check check_footing .venv-fem/bin/python tests/fem/check_footing.py "$fem"
     check opensees_triaxial .venv-fem/bin/python "$fem/opensees/triaxial.py"
 else
-    fem_failed=3
-    echo "test fem::table ... FAILED (no table: the three downstream checks did not run)"
+    fem_failed=4
+    echo "test fem::table ... FAILED (no table: the four downstream checks did not run)"
 fi
 awk -v ok="$fem_passed" -v bad="$fem_failed" '/^test result:/ { p += $4; f += $6 }
     END { p += ok; f += bad; printf "%d passed, %d failed\n", p, f }' "$log"

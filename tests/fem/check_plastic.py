@@ -14,7 +14,9 @@ f = q − η(ξ)(p + a), η(ξ) = η_cs + (η_p − η_cs) e^(−r_s ξ) − (η
 flow Δε^p = Δλ [(3/2) s/q + (d(ξ)/3) 1], d(ξ) = d_p e^(−r_s ξ) − (d_p − d_0) e^(−ξ/ξ_h),
 ξ += Δλ; isotropic
 elasticity with the state's probed K and G. Backward Euler: one scalar equation in Δλ
-(bracketed secant), radial return in the deviatoric plane.
+(bracketed secant), radial return in the deviatoric plane; `Law.update` and its
+finite-difference tangent `Law.tangent` take many points at once (check_footing.py
+imports them).
 
 A homogeneous block (unit cube, one trilinear hexahedron, symmetry rollers on
 x = 0, y = 0, z = 0), loaded as the DEM was, solved by Newton's method with the
@@ -40,7 +42,6 @@ Two levels, both printed:
 """
 import csv
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -82,7 +83,7 @@ class Law:
         self.xi_h, self.r_s, self.d0, self.d_p, self.a = v["xi_h"], v["r_s"], v["d0"], v["d_p"], v["a"]
 
     def _decays(self, xi):
-        return math.exp(-xi / abs(self.xi_h)), math.exp(-xi * self.r_s)
+        return np.exp(-xi / abs(self.xi_h)), np.exp(-xi * self.r_s)
 
     def eta(self, xi):
         h, s = self._decays(xi)
@@ -92,39 +93,105 @@ class Law:
         h, s = self._decays(xi)
         return self.d_p * s - (self.d_p - self.d0) * h
 
-    def update(self, sig, xi, deps, k, g):
-        """σ (3×3, tension positive), ξ after the strain increment deps (3×3)."""
-        tr = np.trace(deps)
-        s_tr = sig + k * tr * np.eye(3) + 2 * g * (deps - tr / 3 * np.eye(3))
-        p_tr = -np.trace(s_tr) / 3
-        dev = s_tr + p_tr * np.eye(3)
-        q_tr = math.sqrt(1.5 * np.sum(dev * dev))
-        if q_tr - self.eta(xi) * (p_tr + self.a) <= 0:
-            return s_tr, xi
-        f = lambda dl: q_tr - 3 * g * dl - self.eta(xi + dl) * (p_tr + k * self.dil(xi + dl) * dl + self.a)
-        lo, hi = 0.0, q_tr / (3 * g)
-        flo, fhi = f(lo), f(hi)
-        if fhi >= 0:
-            raise SystemExit(f"return mapping: no root (p {p_tr:.4g}, q {q_tr:.4g}): beyond the apex")
-        side = 0
-        for _ in range(200):  # Illinois
-            x = (lo * fhi - hi * flo) / (fhi - flo)
-            fx = f(x)
-            if fx == 0 or hi - lo <= 1e-15 * max(abs(x), 1e-300):
+    def update(self, sig, xi, deps, k, g, apex="refuse"):
+        """σ (n×3×3, tension positive), ξ (n) after the strain increments deps (n×3×3)
+        at n points at once; k, g scalars or (n). At each point, the elastic trial, then
+        the backward Euler f(Δλ) = q_tr − 3GΔλ − η(ξ+Δλ)(p_tr + K d(ξ+Δλ) Δλ + a) = 0 by
+        the Illinois variant of regula falsi on [0, q_tr/(3G)] (the end where q reaches
+        0). No root there means p past the apex p = −a: refused (apex="refuse"), or
+        (apex="return") the stress returned to the apex, σ = a 1 with the whole trial
+        deviator plastic, which the strip footing's Newton iterates may visit."""
+        n = len(xi)
+        k = np.broadcast_to(np.asarray(k, dtype=float), (n,))
+        g = np.broadcast_to(np.asarray(g, dtype=float), (n,))
+        eye = np.eye(3)
+        tr = np.trace(deps, axis1=1, axis2=2)[:, None, None]
+        s_tr = sig + k[:, None, None] * tr * eye + 2 * g[:, None, None] * (deps - tr / 3 * eye)
+        p_tr = -np.trace(s_tr, axis1=1, axis2=2) / 3
+        dev = s_tr + p_tr[:, None, None] * eye
+        q_tr = np.sqrt(1.5 * np.sum(dev * dev, axis=(1, 2)))
+        sig_out, xi_out = s_tr, np.array(xi, dtype=float)
+        pl = np.flatnonzero(~(q_tr - self.eta(xi) * (p_tr + self.a) <= 0))
+        if pl.size == 0:
+            return sig_out, xi_out
+        xs, qt, pt, kk, gg = xi[pl], q_tr[pl], p_tr[pl], k[pl], g[pl]
+
+        def f(dl, i):
+            x = xs[i] + dl
+            return qt[i] - 3 * gg[i] * dl - self.eta(x) * (pt[i] + kk[i] * self.dil(x) * dl + self.a)
+
+        every = np.arange(pl.size)
+        lo, hi = np.zeros(pl.size), qt / (3 * gg)
+        flo, fhi = f(lo, every), f(hi, every)
+        beyond = fhi >= 0
+        if np.any(beyond) and apex != "return":
+            i = int(np.flatnonzero(beyond)[0])
+            raise SystemExit(f"return mapping: no root (p {pt[i]:.4g}, q {qt[i]:.4g}): beyond the apex")
+        dl = hi.copy()
+        side = np.zeros(pl.size, dtype=int)
+        act = every[~beyond]
+        for _ in range(200):  # Illinois, on the points still bracketing
+            if act.size == 0:
                 break
-            if (fx > 0) == (flo > 0):
-                lo, flo = x, fx
-                if side == -1:
-                    fhi *= 0.5
-                side = -1
+            x = (lo[act] * fhi[act] - hi[act] * flo[act]) / (fhi[act] - flo[act])
+            fx = f(x, act)
+            dl[act] = x
+            done = (fx == 0) | (hi[act] - lo[act] <= 1e-15 * np.maximum(np.abs(x), 1e-300))
+            up = ~done & ((fx > 0) == (flo[act] > 0))
+            down = ~done & ~up
+            i = act[up]
+            lo[i], flo[i] = x[up], fx[up]
+            fhi[i[side[i] == -1]] *= 0.5
+            side[i] = -1
+            i = act[down]
+            hi[i], fhi[i] = x[down], fx[down]
+            flo[i[side[i] == 1]] *= 0.5
+            side[i] = 1
+            act = act[~done]
+        p = pt + kk * self.dil(xs + dl) * dl
+        out = dev[pl] * (1 - 3 * gg * dl / qt)[:, None, None] - p[:, None, None] * eye
+        out[beyond] = self.a * eye
+        sig_out[pl] = out
+        xi_out[pl] = xs + dl
+        return sig_out, xi_out
+
+    def tangent(self, sig, xi, de, k, g, pairs=PAIRS, apex="refuse"):
+        """σ and ξ after de at n points (as `update`) and the algorithmic tangent dσ/dε
+        on `pairs` (Voigt, engineering shear: a pair (a, b), a ≠ b, perturbs ε_ab and
+        ε_ba by h/2), (n, len(pairs), len(pairs)), by forward differences of the return
+        mapping with h = 1e-7 of the largest strain increment (at least 1e-11)."""
+        s, x = self.update(sig, xi, de, k, g, apex)
+        h = 1e-7 * max(1e-4, float(np.max(np.abs(de))))
+        tan = np.empty((len(xi), len(pairs), len(pairs)))
+        for j, (a, b) in enumerate(pairs):
+            dd = de.copy()
+            if a == b:
+                dd[:, a, a] += h
             else:
-                hi, fhi = x, fx
-                if side == 1:
-                    flo *= 0.5
-                side = 1
-        dl = x
-        p = p_tr + k * self.dil(xi + dl) * dl
-        return dev * (1 - 3 * g * dl / q_tr) - p * np.eye(3), xi + dl
+                dd[:, a, b] += h / 2
+                dd[:, b, a] += h / 2
+            s2, _ = self.update(sig, xi, dd, k, g, apex)
+            for i, (c, m) in enumerate(pairs):
+                tan[:, i, j] = (s2[:, c, m] - s[:, c, m]) / h
+        return s, x, tan
+
+
+_UNIT_FORMS = []
+
+
+def unit_forms(basis, shape):
+    """The internal force and tangent forms assembled for unit uniform fields (one per
+    component), the same for every block: made once."""
+    if not _UNIT_FORMS:
+        one = np.ones(shape)
+        zero = np.zeros(shape)
+        _UNIT_FORMS.append(np.array([[asm(INTERNAL, basis, **{
+            f"s{i}{j}": one if (i, j) == (a, b) else zero for i in range(3) for j in range(3)})
+            for b in range(3)] for a in range(3)]))
+        _UNIT_FORMS.append(np.array([[asm(TANGENT, basis, **{
+            f"c{i}{j}": one if (i, j) == (a, b) else zero for i in range(6) for j in range(6)}).toarray()
+            for b in range(6)] for a in range(6)]))
+    return _UNIT_FORMS
 
 
 class Block:
@@ -141,14 +208,7 @@ class Block:
         self.xi = np.zeros(self.npts)
         self.law, self.k, self.g = law, k, g
         self.u = np.zeros(self.basis.N)
-        one = np.ones(shape)
-        zero = np.zeros(shape)
-        self.unit_internal = np.array([[asm(INTERNAL, self.basis, **{
-            f"s{i}{j}": one if (i, j) == (a, b) else zero for i in range(3) for j in range(3)})
-            for b in range(3)] for a in range(3)])
-        self.unit_tangent = np.array([[asm(TANGENT, self.basis, **{
-            f"c{i}{j}": one if (i, j) == (a, b) else zero for i in range(6) for j in range(6)}).toarray()
-            for b in range(6)] for a in range(6)])
+        self.unit_internal, self.unit_tangent = unit_forms(self.basis, shape)
         dofs = self.basis.get_dofs
         self.d = {
             "x0": dofs(lambda x: np.isclose(x[0], 0)).nodal["u^1"],
@@ -166,30 +226,16 @@ class Block:
 
     def _material(self, de):
         """Stresses and algorithmic tangents (Voigt 6×6, engineering shear) per point."""
-        sig = np.empty_like(self.sig)
-        xi = np.empty_like(self.xi)
-        tan = np.empty((self.npts, 6, 6))
-        pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
-        h = 1e-7 * max(1e-4, float(np.max(np.abs(de))))
         # A homogeneous block has one state at every point: the law is evaluated once
         # when the strain increments agree (and, with them, the stored states).
         same = np.max(np.abs(de - de[0])) <= 1e-12 * max(float(np.max(np.abs(de))), 1e-300) \
             and np.max(np.abs(self.sig - self.sig[0])) <= 1e-12 * float(np.max(np.abs(self.sig)))
-        for n in range(1 if same else self.npts):
-            s, x = self.law.update(self.sig[n], self.xi[n], de[n], self.k, self.g)
-            sig[n], xi[n] = s, x
-            for j, (a, b) in enumerate(pairs):
-                dd = de[n].copy()
-                if a == b:
-                    dd[a, a] += h
-                else:
-                    dd[a, b] += h / 2
-                    dd[b, a] += h / 2
-                s2, _ = self.law.update(self.sig[n], self.xi[n], dd, self.k, self.g)
-                tan[n, :, j] = [(s2[i, m] - s[i, m]) / h for i, m in pairs]
         if same:
-            sig[1:], xi[1:], tan[1:] = sig[0], xi[0], tan[0]
-        return sig, xi, tan, same
+            sig, xi, tan = self.law.tangent(self.sig[:1], self.xi[:1], de[:1], self.k, self.g)
+            rep = lambda a: np.repeat(a, self.npts, axis=0)
+            return rep(sig), rep(xi), rep(tan), True
+        sig, xi, tan = self.law.tangent(self.sig, self.xi, de, self.k, self.g)
+        return sig, xi, tan, False
 
     def step(self, top_disp, lateral=None):
         """One load increment: the top to `top_disp` (absolute, compression negative);
