@@ -306,6 +306,8 @@ def parse_meshes(text):
         if nx < 8 or nx % 4 or nz < 2:
             refuse(f"--meshes {item}: NX a multiple of 4 and at least 8, NZ at least 2")
         out.append((nx, nz))
+    if len(out) < 2:
+        refuse(f"--meshes {text}: at least two meshes (the trend is asserted)")
     for (a, b), (c, d) in zip(out, out[1:]):
         if (c, d) != (2 * a, 2 * b):
             refuse(f"--meshes {text}: each mesh the previous one bisected (NX and NZ doubled)")
