@@ -49,6 +49,8 @@ pub struct ContactState {
     pub overlap: f64,
     /// dδ/dt, positive while approaching (predicted end-of-step velocities).
     pub overlap_rate: f64,
+    /// dδ/dt at the half step (velocities and normal), for the dashpots' accounts.
+    pub overlap_rate_half: f64,
     /// Relative tangential velocity of the contact points, i relative to j (predicted).
     pub vt: Vector3<f64>,
     /// The same at the half step (velocities and geometry), for spring increments.
@@ -114,11 +116,16 @@ impl ContactState {
 
 /// The energy contacts dissipated, by mechanism (Luding 2008 names them: viscous,
 /// plastic, frictional, rolling and torsional). Each part adds what its own force
-/// dissipated over the step, as the leapfrog integrates it: the dashpots `γ v² dt`, a
-/// Coulomb limit or a plastic branch the work of its force (trapezoid over the step's
-/// displacement) less the change of the energy it stores. An elastic branch gives
-/// exactly zero, so with energy `E` and input work `W`, `W = ΔK + ΔE + Σ D` holds to
-/// the integrator's O(dt²).
+/// dissipated over the step, as the leapfrog integrates it: the work of its force,
+/// trapezoid between the step's two ends over the step's displacement (the half-step
+/// velocity times dt), less the change of the energy it stores. For a dashpot that is
+/// `γ v_{n+1/2}² dt` (γ at the half step); for a Coulomb limit or a plastic branch the
+/// trapezoid less the stored energy's change, exactly zero on an elastic branch. This
+/// is the work the velocity-Verlet kick gives the particles, ½ (F_n + F_{n+1})·Δx, to
+/// O(dt³) per step, so with energy `E` and input work `W`, `W = ΔK + ΔE + Σ D` holds to
+/// the integrator's O(dt²). (`γ v_{n+1}² dt` instead misses it by (dt/2) d(γv²)/dt per
+/// step: a first-order error wherever a dashpot's power ends without its force
+/// jumping, e.g. a tangential dashpot held at a zero Coulomb limit.)
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Dissipation {
     /// Every dashpot: normal, tangential, rolling, torsion.
@@ -205,6 +212,13 @@ pub trait Part: Copy + Send + Sync + Debug + 'static {
         false
     }
 
+    /// Whether this part has a dashpot: the kernel then books, at the touching and
+    /// parting steps, the work the leapfrog did rather than the parts' accounts (which
+    /// assume a force continuous over the step).
+    fn viscous(&self) -> bool {
+        self.jumps_at_touch()
+    }
+
     /// Names of the coefficients a stage may change (`[stage.contact.SLOT]`), with
     /// their valid ranges. Coefficients that set the time scale (stiffness, mass) are
     /// not among them: the time step is chosen once.
@@ -274,6 +288,9 @@ pub trait ContactLaw: Clone + Send + Sync + Debug + 'static {
 
     /// Whether the force is discontinuous at touching (δ = 0).
     fn jumps_at_touch(&self) -> bool;
+
+    /// Whether any part has a dashpot ([`Part::viscous`]).
+    fn viscous(&self) -> bool;
 
     /// The normal stiffness scale of the mean pair: the time-step and servo scale.
     fn stiffness_scale(&self, pair: &MeanPair) -> f64;
@@ -422,6 +439,13 @@ where
             || self.tangential.jumps_at_touch()
             || self.rolling.jumps_at_touch()
             || self.torsion.jumps_at_touch()
+    }
+
+    fn viscous(&self) -> bool {
+        self.normal.viscous()
+            || self.tangential.viscous()
+            || self.rolling.viscous()
+            || self.torsion.viscous()
     }
 
     fn stiffness_scale(&self, pair: &MeanPair) -> f64 {

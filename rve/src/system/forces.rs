@@ -30,6 +30,7 @@ impl<L: ContactLaw> System<L> {
             images: &images,
             l: self.velocity_gradient,
             corrected: self.impulse_correction && dt > 0.0,
+            booked: self.law.viscous() && dt > 0.0,
             dt,
         };
         let p = &mut self.particles;
@@ -168,6 +169,9 @@ struct PairContext<'a, L> {
     images: &'a [Vector3<f64>; 27],
     l: Matrix3<f64>,
     corrected: bool,
+    /// Whether the touching and parting steps book the leapfrog's work
+    /// ([`ContactLaw::viscous`]).
+    booked: bool,
     dt: f64,
 }
 
@@ -184,91 +188,157 @@ impl<L: ContactLaw> PairContext<'_, L> {
         d: &mut Dissipation,
     ) -> bool {
         let (law, dt) = (self.law, self.dt);
-        let dt2 = dt * dt;
         let (i, j) = (pair.i as usize, pair.j as usize);
         let r = k.x[i] - k.x[j] - self.images[pair.shift as usize];
         let d2 = r.norm_squared();
         let touch = k.radius[i] + k.radius[j];
         let reach = touch + law.reach(k.radius[i], k.radius[j], &pair.history);
         let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
-        if d2 >= reach * reach {
-            if prev_d2.is_nan() || prev_d2 >= reach * reach {
+        let touched_before = prev_d2 < touch * touch;
+        if d2 >= touch * touch {
+            let within = d2 < reach * reach;
+            if !within && (prev_d2.is_nan() || prev_d2 >= reach * reach) {
                 *o = PairForce::default();
                 pair.history = Default::default();
                 return false;
             }
-            // Parted during this step: the springs it held are dropped, and if the law
-            // jumps, the force's jump J (its value at δ = 0) acted until t_n + θ dt, not
-            // t_n + dt/2. Correct the impulse by J (θ − ½) dt and the position by
-            // −J/m (1−θ)² dt²/2; the continuous rest of the force is second-order already.
             let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
-            let mut nudged = false;
-            *o = if self.corrected && prev_d2 < touch * touch {
-                let theta = crossing(prev_d2, d2, touch);
-                let mut at_touch = state;
-                at_touch.overlap = 0.0;
-                let jump = self.jump(&at_touch, &pair.history);
-                *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
-                nudged = true;
-                let correction = scaled(&jump, theta - 0.5);
-                d.viscous -= self.power(k, i, j, r, &correction) * dt;
-                correction
-            } else {
-                PairForce::default()
-            };
-            law.release(&state, &mut pair.history, d);
-            pair.history = Default::default();
-            return nudged;
-        }
-        let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
-        if d2 >= touch * touch {
-            // Apart but within the law's reach (only laws with a reach get here): the
-            // long-range force alone; if the pair touched at the step before, the
-            // touching jump ends inside this step, as in the parted branch.
-            let gap = law.interact_gap(&state, &mut pair.history, d);
-            if !(self.corrected && prev_d2 < touch * touch) {
-                *o = gap;
+            if !touched_before {
+                // Apart but within the law's reach (only laws with a reach get here):
+                // the long-range force alone; or just out of it.
+                *o = if within {
+                    law.interact_gap(&state, &mut pair.history, d)
+                } else {
+                    law.release(&state, &mut pair.history, d);
+                    pair.history = Default::default();
+                    PairForce::default()
+                };
                 return false;
             }
-            let theta = crossing(prev_d2, d2, touch);
-            let mut at_touch = state;
-            at_touch.overlap = 0.0;
-            let jump = self.jump(&at_touch, &pair.history);
-            *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt2);
-            let correction = scaled(&jump, theta - 0.5);
-            d.viscous -= self.power(k, i, j, r, &correction) * dt;
-            *o = add(&gap, &correction);
-            return true;
+            return self.parted(k, (i, j), r, &state, pair, within, o, nu, d);
         }
-        if prev_d2 < touch * touch || prev_d2.is_nan() {
+        let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
+        if touched_before || prev_d2.is_nan() {
             *o = law.interact(&state, &mut pair.history, dt, d);
             return false;
         }
-        // Touched a fraction θ of the step before t_{n+1}: springs have stretched over
-        // θ dt only. With a jumping law the jump J acts from t_{n+1} − θ dt, not from
-        // t_{n+1} − dt/2, and the position missed J/m (θ dt)²/2.
-        let theta = crossing(d2, prev_d2, touch);
+        self.touched(k, (i, j), r, &state, pair, o, nu, d)
+    }
+
+    /// A pair that touched during this step, a fraction θ of the step before t_{n+1}:
+    /// its springs have stretched over θ dt only. With a jumping law the jump J acts
+    /// from t_{n+1} − θ dt, not from t_{n+1} − dt/2: correct the impulse by (θ − ½) J dt
+    /// and the position by J/m (θ dt)²/2.
+    ///
+    /// The parts account their force as if it had acted from the touch over θ dt; the
+    /// leapfrog gave the particles the work ½ (F_n + F_{n+1})·Δx over the step (F_n the
+    /// long-range force, F_{n+1} = f + (θ − ½) J) and the correction's second kick in
+    /// the next step (whose accounts cover the rest of f). This step books that work
+    /// less the stored energy's change, the difference from the parts' accounts as
+    /// viscous (the jump is a dashpot's). For a lone dashpot the difference is O(dt²).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn touched(
+        &self,
+        k: &Kinematics,
+        (i, j): (usize, usize),
+        r: Vector3<f64>,
+        state: &ContactState,
+        pair: &mut Pair<L::History>,
+        o: &mut PairForce,
+        nu: &mut Vector3<f64>,
+        d: &mut Dissipation,
+    ) -> bool {
+        let (law, dt) = (self.law, self.dt);
+        let touch = state.radius_i + state.radius_j;
+        let prev = with_overlap(state, touch - state.distance_prev_sq.sqrt());
+        let theta = crossing(state.overlap, prev.overlap);
         let before = pair.history;
-        let viscous_before = d.viscous;
-        let f = law.interact(&state, &mut pair.history, theta * dt, d);
-        if !self.corrected {
-            *o = f;
-            return false;
+        let accounted = *d;
+        let f = law.interact(state, &mut pair.history, theta * dt, d);
+        let at_touch = with_overlap(state, 0.0);
+        let (jump, outside) = if self.corrected {
+            let (inside, outside) = self.jump_ends(&at_touch, &pair.history);
+            let jump = sub(&inside, &outside);
+            *nu = jump.force * (0.5 * theta * theta * dt * dt);
+            (jump, outside)
+        } else {
+            let scratch = &mut Dissipation::default();
+            let outside = law.interact_gap(&at_touch, &mut before.clone(), scratch);
+            (PairForce::default(), outside)
+        };
+        *o = add(&f, &scaled(&jump, theta - 0.5));
+        if self.booked {
+            let work = 0.5 * dt * self.power(k, i, j, r, &add(&f, &outside))
+                + (theta - 0.5) * dt * self.power(k, i, j, r, &jump);
+            let stored = law.energy(state, &pair.history) - law.energy(&prev, &before);
+            d.viscous += -work - stored - (*d - accounted).total();
         }
-        // The dashpots' force acts over the whole step, like every force of the
-        // leapfrog (the impulse correction below stands for the part before the
-        // touch), so they dissipate as over a whole step; the springs grew over θ dt.
-        let mut whole = Dissipation::default();
-        law.interact(&state, &mut before.clone(), dt, &mut whole);
-        d.viscous = viscous_before + whole.viscous;
-        let mut at_touch = state;
-        at_touch.overlap = 0.0;
-        let jump = self.jump(&at_touch, &pair.history);
-        *nu = jump.force * (0.5 * theta * theta * dt2);
-        let correction = scaled(&jump, theta - 0.5);
-        d.viscous -= self.power(k, i, j, r, &correction) * dt;
-        *o = add(&f, &correction);
-        true
+        self.corrected
+    }
+
+    /// A pair that parted during this step, a fraction θ of the step after t_n: the
+    /// springs it held are dropped (and the long-range force takes over if the pair is
+    /// within reach). With a jumping law the jump J (the force at δ = 0) acted until
+    /// t_n + θ dt, not t_n + dt/2: correct the impulse by (θ − ½) J dt and the position
+    /// by −J/m (1 − θ)² dt²/2.
+    ///
+    /// The step books the leapfrog's work after the last step's accounts: the second
+    /// half kick of the last force in contact, the first of the long-range force now,
+    /// and both kicks of the correction; less the stored energy's change. The
+    /// difference from the parts' accounts (the springs' released energy) is booked as
+    /// viscous.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn parted(
+        &self,
+        k: &Kinematics,
+        (i, j): (usize, usize),
+        r: Vector3<f64>,
+        state: &ContactState,
+        pair: &mut Pair<L::History>,
+        within: bool,
+        o: &mut PairForce,
+        nu: &mut Vector3<f64>,
+        d: &mut Dissipation,
+    ) -> bool {
+        let (law, dt) = (self.law, self.dt);
+        let touch = state.radius_i + state.radius_j;
+        let last = with_overlap(state, touch - state.distance_prev_sq.sqrt());
+        let theta = crossing(last.overlap, state.overlap);
+        let before = pair.history;
+        let accounted = *d;
+        let gap = if within {
+            law.interact_gap(state, &mut pair.history, d)
+        } else {
+            law.release(state, &mut pair.history, d);
+            pair.history = Default::default();
+            PairForce::default()
+        };
+        let jump = if self.corrected {
+            let jump = self.jump(&with_overlap(state, 0.0), &before);
+            *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt * dt);
+            jump
+        } else {
+            PairForce::default()
+        };
+        *o = add(&gap, &scaled(&jump, theta - 0.5));
+        if self.booked {
+            let f_last = self.probe(&last, &before);
+            let work = 0.5 * dt * self.power(k, i, j, r, &add(&f_last, &gap))
+                + (theta - 0.5) * dt * self.power(k, i, j, r, &jump);
+            let stored = law.energy(state, &pair.history) - law.energy(&last, &before);
+            d.viscous += -work - stored - (*d - accounted).total();
+        }
+        self.corrected
+    }
+
+    /// The in-contact force at the state `s` with history `h`, a probe that leaves the
+    /// history as it is.
+    #[inline]
+    fn probe(&self, s: &ContactState, h: &L::History) -> PairForce {
+        let scratch = &mut Dissipation::default();
+        self.law.interact(s, &mut h.clone(), 0.0, scratch)
     }
 
     /// The power of a pair force on the pair's motion (fluctuation and affine,
@@ -285,6 +355,14 @@ impl<L: ContactLaw> PairContext<'_, L> {
     /// changing the history (a probe: it dissipates nothing).
     #[inline]
     fn jump(&self, at_touch: &ContactState, history: &L::History) -> PairForce {
+        let (inside, outside) = self.jump_ends(at_touch, history);
+        sub(&inside, &outside)
+    }
+
+    /// The force at δ = 0⁺ (in contact) and at 0⁻ (the long-range force), probes that
+    /// leave the history as it is.
+    #[inline]
+    fn jump_ends(&self, at_touch: &ContactState, history: &L::History) -> (PairForce, PairForce) {
         let scratch = &mut Dissipation::default();
         let inside = self
             .law
@@ -292,11 +370,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         let outside = self
             .law
             .interact_gap(at_touch, &mut history.clone(), scratch);
-        PairForce {
-            force: inside.force - outside.force,
-            torque_i: inside.torque_i - outside.torque_i,
-            torque_j: inside.torque_j - outside.torque_j,
-        }
+        (inside, outside)
     }
 }
 
@@ -334,6 +408,7 @@ pub(super) fn contact_state(
         n,
         overlap,
         overlap_rate: -rn,
+        overlap_rate_half: -rn_mid,
         vt: rel - n * rn + n.cross(&spin),
         vt_half: rel_half - n_half * rn_mid + n_half.cross(&spin_half),
         n_half,
@@ -348,14 +423,12 @@ pub(super) fn contact_state(
     }
 }
 
-/// The fraction of a step between the instant of touching (|r| = touch, by linear
-/// interpolation of |r|) and the evaluation where the pair is at `d2_in` (inside) having
-/// been at `d2_out` (outside) at the other end of the step.
+/// The fraction of a step spent in contact, by linear interpolation of the overlap
+/// between its value `inside` (≥ 0) at one end of the step and `outside` (≤ 0) at
+/// the other.
 #[inline]
-fn crossing(d2_in: f64, d2_out: f64, touch: f64) -> f64 {
-    let inside = touch - d2_in.sqrt();
-    let outside = d2_out.sqrt() - touch;
-    let span = inside + outside;
+fn crossing(inside: f64, outside: f64) -> f64 {
+    let span = inside - outside;
     // A pair that rests at touching (the square roots round both to `touch`) gives
     // 0/0: take the leapfrog's own assumption, mid-step.
     if span > 0.0 {
@@ -371,6 +444,21 @@ fn add(a: &PairForce, b: &PairForce) -> PairForce {
         force: a.force + b.force,
         torque_i: a.torque_i + b.torque_i,
         torque_j: a.torque_j + b.torque_j,
+    }
+}
+
+/// The contact state with its overlap set to `overlap` (the arms follow).
+#[inline]
+fn with_overlap(s: &ContactState, overlap: f64) -> ContactState {
+    ContactState { overlap, ..*s }
+}
+
+#[inline]
+fn sub(a: &PairForce, b: &PairForce) -> PairForce {
+    PairForce {
+        force: a.force - b.force,
+        torque_i: a.torque_i - b.torque_i,
+        torque_j: a.torque_j - b.torque_j,
     }
 }
 
@@ -391,10 +479,8 @@ mod tests {
     /// fraction must stay finite (it was 0/0 = NaN, found in a relaxation at rest).
     #[test]
     fn crossing_of_a_pair_at_rest_at_touching_is_finite() {
-        let touch: f64 = 1.0;
-        let d2 = touch * touch;
-        assert_eq!(crossing(d2, d2, touch), 0.5);
-        let theta = crossing(0.81, 1.21, touch);
+        assert_eq!(crossing(0.0, 0.0), 0.5);
+        let theta = crossing(0.1, -0.1);
         assert!((theta - 0.5).abs() < 1e-12, "{theta}");
     }
 }

@@ -58,6 +58,10 @@ impl Part for Hertz {
     fn jumps_at_touch(&self) -> bool {
         false
     }
+
+    fn viscous(&self) -> bool {
+        self.damping != 0.0
+    }
 }
 
 impl NormalLaw for Hertz {
@@ -67,7 +71,17 @@ impl NormalLaw for Hertz {
         let stiffness = 4.0 / 3.0 * self.e_star * (s.r_eff * d).sqrt();
         let dashpot = self.damping * (s.m_red * stiffness).sqrt() * s.overlap_rate;
         let f = stiffness * d + dashpot;
-        dis.viscous += dashpot * s.overlap_rate * dt;
+        if self.damping != 0.0 {
+            // The dashpot's account: γ(δ) ∝ δ^{1/4} averaged over the step's two ends
+            // (the trapezoid of the kicks; γ at the half step instead is a midpoint
+            // rule, which γ's unbounded derivative at touching makes first order).
+            let prev = s.overlap_prev();
+            let stiffness_prev = 4.0 / 3.0 * self.e_star * (s.r_eff * prev).sqrt();
+            let gamma = 0.5
+                * self.damping
+                * ((s.m_red * stiffness).sqrt() + (s.m_red * stiffness_prev).sqrt());
+            dis.viscous += gamma * s.overlap_rate_half * s.overlap_rate_half * dt;
+        }
         NormalForce {
             force: f,
             friction_load: f.max(0.0),

@@ -156,9 +156,10 @@ impl Hysteretic {
             d.plastic += self.plastic_work(s, before, h, hys);
         }
         let f = hys - self.attraction;
-        let dashpot = self.dashpot.of(s.m_red) * s.overlap_rate;
+        let gamma = self.dashpot.of(s.m_red);
+        let dashpot = gamma * s.overlap_rate;
         let total = f + dashpot;
-        d.viscous += dashpot * s.overlap_rate * dt;
+        d.viscous += gamma * s.overlap_rate_half * s.overlap_rate_half * dt;
         NormalForce {
             force: total,
             friction_load: (total + self.kc * s.overlap + self.attraction).max(0.0),

@@ -99,9 +99,10 @@ impl Part for LinearSpringDashpot {
 impl NormalLaw for LinearSpringDashpot {
     #[inline(always)]
     fn force(&self, s: &ContactState, _: &mut (), dt: f64, d: &mut Dissipation) -> NormalForce {
-        let dashpot = self.damping(s.m_red) * s.overlap_rate;
+        let gamma = self.damping(s.m_red);
+        let dashpot = gamma * s.overlap_rate;
         let f = self.k * s.overlap + dashpot;
-        d.viscous += dashpot * s.overlap_rate * dt;
+        d.viscous += gamma * s.overlap_rate_half * s.overlap_rate_half * dt;
         NormalForce {
             force: f,
             friction_load: f.max(0.0),

@@ -204,6 +204,7 @@ mod tests {
             n: Vector3::x(),
             overlap,
             overlap_rate: 0.0,
+            overlap_rate_half: 0.0,
             vt: Vector3::zeros(),
             vt_half: Vector3::zeros(),
             n_half: Vector3::x(),

@@ -269,13 +269,14 @@ pub(crate) fn limited_spring(
     // The increment over this step, with the half-step velocity that also moved the
     // positions, so the spring is the elongation at the end of the step; kept in the
     // current tangent plane (the half-step velocity is tangent to the half-step one).
-    let xi = proj + (v_half - n * n.dot(v_half)) * dt;
+    let v_half = v_half - n * n.dot(v_half);
+    let xi = proj + v_half * dt;
     // 2. Test force.
     let f0 = -xi * k - v * gamma;
     let mu = if h.sliding { mu_dynamic } else { mu_static };
     let limit = mu * load;
     let f0n2 = f0.norm_squared();
-    let viscous = gamma * v.norm_squared() * dt;
+    let viscous = gamma * v_half.norm_squared() * dt;
     if f0n2 <= limit * limit {
         // 3. Stick.
         h.spring = xi;

@@ -61,12 +61,13 @@ impl TorqueLaw for TorsionSpring {
         let r = &self.0;
         let a12 = s.a12();
         let before = h.spring;
-        let xi = before + s.a12_half() * s.n_half.dot(&s.w_rel_half) * dt;
+        let v_half = s.a12_half() * s.n_half.dot(&s.w_rel_half);
+        let xi = before + v_half * dt;
         let v = a12 * s.n.dot(&s.w_rel);
         let gamma = r.gamma_of(s.m_red);
         let f0 = -r.k * xi - gamma * v;
         let limit = r.mu * normal.friction_load;
-        d.viscous += gamma * v * v * dt;
+        d.viscous += gamma * v_half * v_half * dt;
         let f = if f0.abs() <= limit {
             h.spring = xi;
             h.sliding = false;
