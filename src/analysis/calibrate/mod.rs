@@ -9,6 +9,7 @@
 
 pub mod cam_clay;
 pub mod drucker_prager;
+pub mod sanisand;
 
 use serde::Serialize;
 

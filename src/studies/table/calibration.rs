@@ -5,7 +5,7 @@
 use super::runner::StateResult;
 use super::sweep::{path_name, StateSpec, SweepScene};
 use crate::analysis::calibrate::{
-    cam_clay, drucker_prager, simulate, young_poisson, ElementPath, Prediction, Test,
+    cam_clay, drucker_prager, sanisand, simulate, young_poisson, ElementPath, Prediction, Test,
 };
 use crate::driver::experiment::Row;
 use crate::outputs::Table;
@@ -13,18 +13,15 @@ use crate::scene::{Direction, Path as LoadPath, Stage};
 use serde::Serialize;
 use std::path::Path;
 
-/// SANISAND (Dafalias & Manzari 2004) is not calibrated yet: said in `params.json`
-/// rather than left out silently.
-const SANISAND: &str = "not calibrated: Manzari–Dafalias (SANISAND 2004) is not implemented \
-     in this version (issue 14); Drucker–Prager and Modified Cam-Clay are";
-
 #[derive(Serialize, Default)]
 pub struct Calibration {
     /// One set per class of states (dense: frictionless preparation; loose:
     /// `sweep.loose`), fitted to its drained triaxial paths.
     pub drucker_prager: Vec<drucker_prager::Calibrated>,
     pub modified_cam_clay: Option<cam_clay::Calibrated>,
-    pub sanisand: Option<&'static str>,
+    /// One set for the loose and dense states together, fitted to every triaxial path,
+    /// predicting the oedometric paths.
+    pub sanisand: Option<sanisand::Calibrated>,
     /// Why a law could not be calibrated on this sweep.
     pub errors: Vec<String>,
     /// Every calibration path, with each law's prediction.
@@ -98,10 +95,7 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             }
         }
     }
-    let mut out = Calibration {
-        sanisand: Some(SANISAND),
-        ..Calibration::default()
-    };
+    let mut out = Calibration::default();
     let of = |loose: bool, kind: LoadPath| -> Vec<&ElementPath> {
         paths
             .iter()
@@ -148,6 +142,21 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             Err(e) => out.errors.push(e),
         }
     }
+    // SANISAND describes loose and dense states with one set: all triaxial paths.
+    let all = |kind: LoadPath| -> Vec<&ElementPath> {
+        paths
+            .iter()
+            .filter(|(_, k, _)| *k == kind)
+            .map(|(p, _, _)| p)
+            .collect()
+    };
+    let triaxial = all(LoadPath::Triaxial);
+    if !triaxial.is_empty() {
+        match sanisand::calibrate(&triaxial, &all(LoadPath::Oedometric)) {
+            Ok(c) => out.sanisand = Some(c),
+            Err(e) => out.errors.push(e),
+        }
+    }
     for (path, _, _) in paths {
         let mut preds = Vec::new();
         if let Some(dp) = out
@@ -162,6 +171,11 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
         if let Some(law) = out.modified_cam_clay.as_ref().and_then(|c| c.law) {
             if let Ok(pr) = simulate(law.point(path.e[0], path.p[0], path.q[0]), &path) {
                 preds.push(("modified_cam_clay", pr));
+            }
+        }
+        if let Some(law) = out.sanisand.as_ref().map(|c| c.law) {
+            if let Ok(pr) = simulate(law.point(path.e[0], path.p[0], path.q[0]), &path) {
+                preds.push(("sanisand", pr));
             }
         }
         out.curves.push((path, preds));
