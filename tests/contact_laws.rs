@@ -82,7 +82,9 @@ fn hysteretic_restitution_overlap_and_duration() {
 /// resistance runs an element test (frictionless preparation to p = 100, then 1 % of
 /// triaxial compression) with no NaN anywhere in the series, and 1 and 2 threads give
 /// the same series bit for bit (the kernel evaluates each pair once and sums per
-/// particle in a fixed order, whatever the law).
+/// particle in a fixed order, whatever the law). At 200 spheres the kernel sums the
+/// forces on one thread (below `Options::parallel_min_pairs`), so this covers the
+/// driver; the parallel sum with this law is tested in tests/periodic.rs.
 #[test]
 fn adhesive_rolling_packing_runs_an_element_test_thread_independently() {
     use grainlaw::cli::run::run_scene;

@@ -270,7 +270,8 @@ fn basis_reduction_leaves_forces_unchanged() {
     }
 }
 
-/// One and two threads give bit-identical trajectories (fixed summation order).
+/// One and two threads give bit-identical trajectories (fixed summation order), with
+/// the forces summed in parallel (no size threshold) on two.
 #[test]
 fn one_and_two_threads_agree_bit_for_bit() {
     let run = |threads: usize| {
@@ -280,8 +281,11 @@ fn one_and_two_threads_agree_bit_for_bit() {
             .unwrap();
         pool.install(|| {
             let pack = pack_n1000();
-            let mut sys =
-                System::new(pack.particles, pack.cell, frictional(), Options::default()).unwrap();
+            let options = Options {
+                parallel_min_pairs: 0,
+                ..Options::default()
+            };
+            let mut sys = System::new(pack.particles, pack.cell, frictional(), options).unwrap();
             sys.velocity_gradient = Matrix3::new(0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
             sys.run(3000).unwrap();
             (
@@ -438,4 +442,64 @@ fn tangential_spring_follows_the_affine_field() {
             "|f_t| = {ft}, expected k_t |L d| t = {expected}"
         );
     }
+}
+
+/// The same with the dearest law of the catalogue (hysteretic adhesive normal law with
+/// a dashpot, damped Coulomb friction, rolling and torsion resistance): its history,
+/// its touching and parting steps and its dissipation sums are thread-independent too.
+#[test]
+fn the_full_catalogue_law_is_thread_independent_bit_for_bit() {
+    use grainlaw_rve::contact::normal::hysteretic::HystereticSpec;
+    use grainlaw_rve::contact::torque::rolling::RollingSpringSpec;
+    use grainlaw_rve::contact::torque::torsion::TorsionSpringSpec;
+    use grainlaw_rve::contact::torque::ResistanceSpec;
+    use grainlaw_rve::contact::{
+        ContactSpec, CoulombSpec, MeanPair, NormalSpec, RollingSpec, TangentialSpec, TorsionSpec,
+    };
+    let resistance = ResistanceSpec {
+        friction: 0.1,
+        stiffness_ratio: 2.0 / 7.0,
+        damping_ratio: 0.3,
+    };
+    let spec = ContactSpec {
+        normal: NormalSpec::Hysteretic(HystereticSpec {
+            loading_stiffness: 5e4,
+            unloading_stiffness: 1e5,
+            adhesion_stiffness: 1e4,
+            damping_per_mass: Some(50.0),
+            ..HystereticSpec::default()
+        }),
+        tangential: TangentialSpec::Coulomb(CoulombSpec {
+            friction: 0.5,
+            damping_ratio: 0.3,
+            ..CoulombSpec::default()
+        }),
+        rolling: RollingSpec::Coulomb(RollingSpringSpec(resistance.clone())),
+        torsion: TorsionSpec::Coulomb(TorsionSpringSpec(resistance)),
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let pack = pack_n1000();
+            let options = Options {
+                parallel_min_pairs: 0,
+                ..Options::default()
+            };
+            let pair = MeanPair::of_spheres(0.5, 6.0 / std::f64::consts::PI);
+            let law = spec.build(&pair).unwrap();
+            let mut sys = law.system(pack.particles, pack.cell, options).unwrap();
+            sys.set_velocity_gradient(Matrix3::new(
+                0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            ));
+            sys.run(2000).unwrap();
+            let p = sys.particles();
+            (p.x.clone(), p.v.clone(), p.w.clone(), sys.dissipation())
+        })
+    };
+    let one = run(1);
+    let two = run(2);
+    assert!(one == two, "trajectories or dissipation differ between 1 and 2 threads");
 }

@@ -13,14 +13,16 @@ use rayon::prelude::*;
 /// whole blocks), so the totals are bit-identical for any thread count.
 const BLOCK: usize = 256;
 
+
 impl<L: ContactLaw> System<L> {
     /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
     /// (zero for the evaluation at set-up, which dissipates nothing).
     ///
     /// With several threads the pairs are evaluated in parallel into `pair_force` and
-    /// each particle then sums its own pairs in pair order. With one thread the same
-    /// sums are made by scattering in pair order while evaluating, which adds to every
-    /// particle in exactly the same order: bit-identical, one pass fewer.
+    /// each particle then sums its own pairs in pair order. With one thread (or fewer
+    /// than `Options::parallel_min_pairs` pairs) the same sums are made by scattering in pair order
+    /// while evaluating, which adds to every particle in exactly the same order:
+    /// bit-identical, one pass fewer.
     pub(super) fn compute_forces(&mut self, dt: f64) {
         self.block_dissipation
             .resize(self.pairs.len().div_ceil(BLOCK), Dissipation::default());
@@ -44,7 +46,7 @@ impl<L: ContactLaw> System<L> {
             inv_mass: &p.inv_mass,
             half_dt: 0.5 * dt,
         };
-        let nudged = if rayon::current_num_threads() == 1 {
+        let nudged = if rayon::current_num_threads() == 1 || self.pairs.len() < self.parallel_min_pairs {
             let (force, torque) = (&mut p.force, &mut p.torque);
             force.fill(Vector3::zeros());
             torque.fill(Vector3::zeros());

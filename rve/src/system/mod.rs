@@ -63,6 +63,8 @@ pub struct System<L: ContactLaw> {
     /// δ = 0): then the impulses at touching and parting are corrected for the instant
     /// inside the step, which keeps the collision second-order in dt.
     impulse_correction: bool,
+    /// [`Options::parallel_min_pairs`].
+    parallel_min_pairs: usize,
     pairs: Vec<Pair<L::History>>,
     pair_force: Vec<PairForce>,
     /// Per pair, `m Δx` of i (j gets the opposite): the position error of the leapfrog
@@ -119,6 +121,7 @@ impl<L: ContactLaw> System<L> {
             skin,
             list_cutoff,
             impulse_correction,
+            parallel_min_pairs: options.parallel_min_pairs,
             pairs: Vec::new(),
             pair_force: Vec::new(),
             pair_nudge: Vec::new(),

@@ -43,6 +43,10 @@ pub struct Options {
     pub skin_fraction: f64,
     /// Sort particles along a space-filling curve at start-up, for cache locality.
     pub sort_particles: bool,
+    /// The fewest pairs for which the force sum is shared out over the threads; below
+    /// it one thread sums in one pass (bit-identical either way). A small RVE in a
+    /// sweep runs beside others that keep the other threads busy.
+    pub parallel_min_pairs: usize,
 }
 
 impl Default for Options {
@@ -51,6 +55,7 @@ impl Default for Options {
             time_step: TimeStepPolicy::default(),
             skin_fraction: 0.1,
             sort_particles: true,
+            parallel_min_pairs: 8192,
         }
     }
 }

@@ -1,5 +1,6 @@
-//! Running a sweep: the states prepared one from the other, then every probe and path
-//! of every state in parallel, one RVE per rayon task.
+//! Running a sweep: the states prepared one from the other, in order, and every probe
+//! and path of a state, one RVE per rayon task, started as soon as the state is
+//! prepared (beside the preparations of the states after it).
 //!
 //! With a [`SweepStore`] each prepared state (a checkpoint of its experiment), each
 //! probe and each path is written to the store's folder as it finishes, atomically; a
@@ -18,7 +19,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// The store's folder in a sweep's `--out`.
 pub const STORE: &str = "checkpoints";
@@ -105,145 +106,167 @@ impl SweepRunner<'_> {
 
     fn run(&self) -> Result<Vec<StateResult>, Failure> {
         let numerical = |e: String| Failure::numerical(e);
+        // One slot per state, filled by the task that ran its probe and paths.
+        let results: Vec<Mutex<Option<Result<StateResult, Failure>>>> =
+            self.states.iter().map(|_| Mutex::new(None)).collect();
         // The states are prepared one from the other (see `SweepScene::states`), so
-        // that p(φ) and C*(φ) are those of one packing on one branch.
-        let mut prepared: Vec<Experiment> = Vec::new();
-        let mut chain: Vec<StateSpec> = Vec::new();
-        // The key of a state: the hashes of the scenes of its chain (from the last
-        // fresh start), so a state kept is taken only after the same states before it.
-        let mut keys: Vec<u64> = Vec::new();
-        let mut lineage = String::new();
-        for &spec in &self.states {
-            let scene = self.sweep.scene(spec);
-            // The loose states start from the gas again: a dense packing prepared again
-            // with friction stays dense.
-            let fresh_loose = matches!(spec, StateSpec::LoosePressure(_))
-                && !matches!(chain.last(), Some(StateSpec::LoosePressure(_)));
-            chain.push(spec);
-            if prepared.is_empty() || fresh_loose {
-                lineage.clear();
-            }
-            lineage += &format!("{:016x} ", checkpoint::scene_hash(&scene));
-            let key = checkpoint::fnv1a(&lineage);
-            keys.push(key);
-            let file = self.file(format!("state_{}.bin", spec.label()));
-            if self.store.is_some_and(|s| s.resume) && file.exists() {
-                let (saved, engine) = checkpoint::read(&file, key).map_err(Failure::bad_input)?;
-                let mut exp = Experiment::new(&scene, self.stop.clone()).map_err(numerical)?;
-                exp.restore(&saved.at, saved.driver, &engine).map_err(|e| {
-                    Failure::bad_input(format!("--resume: {}: {e}", file.display()))
-                })?;
-                self.taken[0].fetch_add(1, Ordering::Relaxed);
+        // that p(φ) and C*(φ) are those of one packing on one branch: a chain, run in
+        // order on this thread. Each state's probe and paths are spawned as soon as it
+        // is prepared, so they run beside the preparations of the states after it
+        // (the tables are the same: every run is deterministic and lands in its slot).
+        let prepared = rayon::scope(|scope| -> Result<(), Failure> {
+            let mut last: Option<Experiment> = None;
+            let mut chain: Vec<StateSpec> = Vec::new();
+            // The key of a state: the hashes of the scenes of its chain (from the last
+            // fresh start), so a state kept is taken only after the same states before
+            // it.
+            let mut lineage = String::new();
+            for (index, &spec) in self.states.iter().enumerate() {
+                let scene = self.sweep.scene(spec);
+                // The loose states start from the gas again: a dense packing prepared
+                // again with friction stays dense.
+                let fresh_loose = matches!(spec, StateSpec::LoosePressure(_))
+                    && !matches!(chain.last(), Some(StateSpec::LoosePressure(_)));
+                chain.push(spec);
+                if last.is_none() || fresh_loose {
+                    lineage.clear();
+                }
+                lineage += &format!("{:016x} ", checkpoint::scene_hash(&scene));
+                let key = checkpoint::fnv1a(&lineage);
+                let file = self.file(format!("state_{}.bin", spec.label()));
+                let exp = if self.store.is_some_and(|s| s.resume) && file.exists() {
+                    let (saved, engine) =
+                        checkpoint::read(&file, key).map_err(Failure::bad_input)?;
+                    let mut exp =
+                        Experiment::new(&scene, self.stop.clone()).map_err(numerical)?;
+                    exp.restore(&saved.at, saved.driver, &engine).map_err(|e| {
+                        Failure::bad_input(format!("--resume: {}: {e}", file.display()))
+                    })?;
+                    self.taken[0].fetch_add(1, Ordering::Relaxed);
+                    exp
+                } else {
+                    let mut exp = match last.as_ref().filter(|_| !fresh_loose) {
+                        Some(prev) => {
+                            let mut e = prev.clone();
+                            e.scene = scene;
+                            e.rows.clear();
+                            e.stages.clear();
+                            e
+                        }
+                        None => Experiment::new(&scene, self.stop.clone()).map_err(numerical)?,
+                    };
+                    exp.prepare(&mut |_, _, _| {})
+                        .map_err(|e| numerical(format!("state {}: {e}", spec.label())))?;
+                    if self.store.is_some() && !cut(&exp.stages) {
+                        let bytes = exp
+                            .checkpoint_bytes(Position::Before(0), key)
+                            .map_err(Failure::io)?;
+                        checkpoint::write(&file, &bytes).map_err(Failure::io)?;
+                    }
+                    exp
+                };
                 self.bar.inc(1);
-                prepared.push(exp);
-                continue;
+                let state = exp.clone();
+                let slot = &results[index];
+                scope.spawn(move |_| {
+                    let result = self.probe_and_paths(&state, spec, key);
+                    *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
+                });
+                last = Some(exp);
             }
-            let mut exp = match prepared.last().filter(|_| !fresh_loose) {
-                Some(prev) => {
-                    let mut e = prev.clone();
-                    e.scene = scene;
-                    e.rows.clear();
-                    e.stages.clear();
-                    e
-                }
-                None => Experiment::new(&scene, self.stop.clone()).map_err(numerical)?,
-            };
-            exp.prepare(&mut |_, _, _| {})
-                .map_err(|e| numerical(format!("state {}: {e}", spec.label())))?;
-            if self.store.is_some() && !cut(&exp.stages) {
-                let bytes = exp
-                    .checkpoint_bytes(Position::Before(0), key)
-                    .map_err(Failure::io)?;
-                checkpoint::write(&file, &bytes).map_err(Failure::io)?;
-            }
-            self.bar.inc(1);
-            prepared.push(exp);
-        }
-        let probe_spec = self.sweep.sweep.probe.as_ref();
-        let ranges = self.sweep.stage_ranges();
-        let bar = self.bar;
-        let store = self.store;
-        let this = self;
-        prepared
-            .par_iter()
-            .zip(self.states.par_iter())
-            .zip(keys.par_iter())
-            .map(|((exp, &spec), &key)| {
-                let label = |e: String| numerical(format!("state {}: {e}", spec.label()));
-                let (tangent, paths) = rayon::join(
-                    || -> Result<Option<Tangent>, Failure> {
-                        let Some(p) = probe_spec else {
+            Ok(())
+        });
+        prepared?;
+        let mut r = results
+            .into_iter()
+            .map(|slot| {
+                slot.into_inner()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .expect("every prepared state's task ran")
+            })
+            .collect::<Result<Vec<StateResult>, Failure>>()?;
+        // Reported in ascending order of p.
+        r.sort_by(|a, b| a.prepared.tensors.p.total_cmp(&b.prepared.tensors.p));
+        Ok(r)
+    }
+
+    /// The probe and the paths of one prepared state, in parallel.
+    fn probe_and_paths(
+        &self,
+        exp: &Experiment,
+        spec: StateSpec,
+        key: u64,
+    ) -> Result<StateResult, Failure> {
+        let label = |e: String| Failure::numerical(format!("state {}: {e}", spec.label()));
+        let (store, bar) = (self.store, self.bar);
+        let (tangent, paths) = rayon::join(
+            || -> Result<Option<Tangent>, Failure> {
+                let Some(p) = self.sweep.sweep.probe.as_ref() else {
+                    bar.inc(1);
+                    return Ok(None);
+                };
+                let file = self.file(format!("probe_{}.bin", spec.label()));
+                let t = match take(store, &file, key)? {
+                    Some(t) => {
+                        self.taken[1].fetch_add(1, Ordering::Relaxed);
+                        t
+                    }
+                    None => {
+                        let t = probe(exp, p).map_err(label)?;
+                        if store.is_some() && !self.stop.load(Ordering::Relaxed) {
+                            keep(&file, key, &t)?;
+                        }
+                        t
+                    }
+                };
+                bar.inc(1);
+                Ok(Some(t))
+            },
+            || {
+                self.sweep
+                    .stage_ranges()
+                    .par_iter()
+                    .enumerate()
+                    .map(|(n, stages)| {
+                        let file = self.file(format!("path_{}_{n}.bin", spec.label()));
+                        let key = checkpoint::fnv1a(&format!("{key:016x} path {n}"));
+                        if let Some(done) = take(store, &file, key)? {
+                            self.taken[1].fetch_add(1, Ordering::Relaxed);
                             bar.inc(1);
-                            return Ok(None);
-                        };
-                        let file = this.file(format!("probe_{}.bin", spec.label()));
-                        let t = match take(store, &file, key)? {
-                            Some(t) => {
-                                this.taken[1].fetch_add(1, Ordering::Relaxed);
-                                t
-                            }
-                            None => {
-                                let t = probe(exp, p).map_err(label)?;
-                                if store.is_some() && !this.stop.load(Ordering::Relaxed) {
-                                    keep(&file, key, &t)?;
-                                }
-                                t
-                            }
-                        };
+                            return Ok(done);
+                        }
+                        let mut e = exp.clone();
+                        for k in stages.clone() {
+                            e.run_stage(k, &mut |_, _, _| {}).map_err(label)?;
+                        }
+                        let done = (e.rows, e.warnings);
+                        if store.is_some() && !cut(&e.stages) {
+                            keep(&file, key, &done)?;
+                        }
                         bar.inc(1);
-                        Ok(Some(t))
-                    },
-                    || {
-                        ranges
-                            .par_iter()
-                            .enumerate()
-                            .map(|(n, stages)| {
-                                let file = this.file(format!("path_{}_{n}.bin", spec.label()));
-                                let key = checkpoint::fnv1a(&format!("{key:016x} path {n}"));
-                                if let Some(done) = take(store, &file, key)? {
-                                    this.taken[1].fetch_add(1, Ordering::Relaxed);
-                                    bar.inc(1);
-                                    return Ok(done);
-                                }
-                                let mut e = exp.clone();
-                                for k in stages.clone() {
-                                    e.run_stage(k, &mut |_, _, _| {}).map_err(label)?;
-                                }
-                                let done = (e.rows, e.warnings);
-                                if store.is_some() && !cut(&e.stages) {
-                                    keep(&file, key, &done)?;
-                                }
-                                bar.inc(1);
-                                Ok(done)
-                            })
-                            .collect::<Result<Vec<_>, Failure>>()
-                    },
-                );
-                let mut warnings = exp.warnings.clone();
-                let mut rows = Vec::new();
-                for (r, w) in paths? {
-                    rows.push(r);
-                    warnings.extend(w.into_iter().filter(|x| !exp.warnings.contains(x)));
-                }
-                Ok(StateResult {
-                    spec,
-                    prepared: exp.rows[0].clone(),
-                    tangent: tangent?,
-                    paths: rows,
-                    warnings,
-                })
-            })
-            .collect::<Result<Vec<StateResult>, Failure>>()
-            .map(|mut r| {
-                // Reported in ascending order of p.
-                r.sort_by(|a, b| a.prepared.tensors.p.total_cmp(&b.prepared.tensors.p));
-                r
-            })
+                        Ok(done)
+                    })
+                    .collect::<Result<Vec<_>, Failure>>()
+            },
+        );
+        let mut warnings = exp.warnings.clone();
+        let mut rows = Vec::new();
+        for (r, w) in paths? {
+            rows.push(r);
+            warnings.extend(w.into_iter().filter(|x| !exp.warnings.contains(x)));
+        }
+        Ok(StateResult {
+            spec,
+            prepared: exp.rows[0].clone(),
+            tangent: tangent?,
+            paths: rows,
+            warnings,
+        })
     }
 }
 
-/// Runs every state of the sweep: the preparations in sequence, then the probes and
-/// paths of all states in parallel (one RVE per rayon task).
+/// Runs every state of the sweep: the preparations in sequence, each state's probe and
+/// paths in parallel with them as soon as it is prepared (one RVE per rayon task).
 pub fn run_sweep(
     sweep: &SweepScene,
     threads: Option<usize>,
