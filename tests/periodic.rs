@@ -491,9 +491,7 @@ fn the_full_catalogue_law_is_thread_independent_bit_for_bit() {
             let pair = MeanPair::of_spheres(0.5, 6.0 / std::f64::consts::PI);
             let law = spec.build(&pair).unwrap();
             let mut sys = law.system(pack.particles, pack.cell, options).unwrap();
-            sys.set_velocity_gradient(Matrix3::new(
-                0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-            ));
+            sys.set_velocity_gradient(Matrix3::new(0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0));
             sys.run(2000).unwrap();
             let p = sys.particles();
             (p.x.clone(), p.v.clone(), p.w.clone(), sys.dissipation())
@@ -501,5 +499,8 @@ fn the_full_catalogue_law_is_thread_independent_bit_for_bit() {
     };
     let one = run(1);
     let two = run(2);
-    assert!(one == two, "trajectories or dissipation differ between 1 and 2 threads");
+    assert!(
+        one == two,
+        "trajectories or dissipation differ between 1 and 2 threads"
+    );
 }

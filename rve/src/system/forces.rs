@@ -13,7 +13,6 @@ use rayon::prelude::*;
 /// whole blocks), so the totals are bit-identical for any thread count.
 const BLOCK: usize = 256;
 
-
 impl<L: ContactLaw> System<L> {
     /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
     /// (zero for the evaluation at set-up, which dissipates nothing).
@@ -46,84 +45,85 @@ impl<L: ContactLaw> System<L> {
             inv_mass: &p.inv_mass,
             half_dt: 0.5 * dt,
         };
-        let nudged = if rayon::current_num_threads() == 1 || self.pairs.len() < self.parallel_min_pairs {
-            let (force, torque) = (&mut p.force, &mut p.torque);
-            force.fill(Vector3::zeros());
-            torque.fill(Vector3::zeros());
-            let mut nudged = false;
-            for (((pairs, out), nudge), dis) in self
-                .pairs
-                .chunks_mut(BLOCK)
-                .zip(self.pair_force.chunks_mut(BLOCK))
-                .zip(self.pair_nudge.chunks_mut(BLOCK))
-                .zip(&mut self.block_dissipation)
-            {
-                let mut d = Dissipation::default();
-                for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                    nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
-                    let (i, j) = (pair.i as usize, pair.j as usize);
-                    force[i] += o.force;
-                    torque[i] += o.torque_i;
-                    force[j] -= o.force;
-                    torque[j] += o.torque_j;
+        let nudged =
+            if rayon::current_num_threads() == 1 || self.pairs.len() < self.parallel_min_pairs {
+                let (force, torque) = (&mut p.force, &mut p.torque);
+                force.fill(Vector3::zeros());
+                torque.fill(Vector3::zeros());
+                let mut nudged = false;
+                for (((pairs, out), nudge), dis) in self
+                    .pairs
+                    .chunks_mut(BLOCK)
+                    .zip(self.pair_force.chunks_mut(BLOCK))
+                    .zip(self.pair_nudge.chunks_mut(BLOCK))
+                    .zip(&mut self.block_dissipation)
+                {
+                    let mut d = Dissipation::default();
+                    for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                        nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
+                        let (i, j) = (pair.i as usize, pair.j as usize);
+                        force[i] += o.force;
+                        torque[i] += o.torque_i;
+                        force[j] -= o.force;
+                        torque[j] += o.torque_j;
+                    }
+                    *dis = d;
                 }
-                *dis = d;
-            }
-            nudged
-        } else {
-            let chunk = chunk_len(self.pairs.len()).next_multiple_of(BLOCK);
-            let nudged = self
-                .pairs
-                .par_chunks_mut(chunk)
-                .zip(self.pair_force.par_chunks_mut(chunk))
-                .zip(self.pair_nudge.par_chunks_mut(chunk))
-                .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
-                .map(|(((pairs, out), nudge), dis)| {
-                    let mut nudged = false;
-                    for (((pairs, out), nudge), dis) in pairs
-                        .chunks_mut(BLOCK)
-                        .zip(out.chunks_mut(BLOCK))
-                        .zip(nudge.chunks_mut(BLOCK))
-                        .zip(dis)
-                    {
-                        let mut d = Dissipation::default();
-                        for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                            nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
-                        }
-                        *dis = d;
-                    }
-                    nudged
-                })
-                .reduce(|| false, |a, b| a || b);
-            let pf = &self.pair_force;
-            let start = &self.incidence_start;
-            let entries = &self.incidence;
-            let chunk = chunk_len(p.len());
-            p.force
-                .par_chunks_mut(chunk)
-                .zip(p.torque.par_chunks_mut(chunk))
-                .enumerate()
-                .for_each(|(c, (f, t))| {
-                    for k in 0..f.len() {
-                        let i = c * chunk + k;
-                        let mut fi = Vector3::zeros();
-                        let mut ti = Vector3::zeros();
-                        for &e in &entries[start[i] as usize..start[i + 1] as usize] {
-                            let q = &pf[(e >> 1) as usize];
-                            if e & 1 == 0 {
-                                fi += q.force;
-                                ti += q.torque_i;
-                            } else {
-                                fi -= q.force;
-                                ti += q.torque_j;
+                nudged
+            } else {
+                let chunk = chunk_len(self.pairs.len()).next_multiple_of(BLOCK);
+                let nudged = self
+                    .pairs
+                    .par_chunks_mut(chunk)
+                    .zip(self.pair_force.par_chunks_mut(chunk))
+                    .zip(self.pair_nudge.par_chunks_mut(chunk))
+                    .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
+                    .map(|(((pairs, out), nudge), dis)| {
+                        let mut nudged = false;
+                        for (((pairs, out), nudge), dis) in pairs
+                            .chunks_mut(BLOCK)
+                            .zip(out.chunks_mut(BLOCK))
+                            .zip(nudge.chunks_mut(BLOCK))
+                            .zip(dis)
+                        {
+                            let mut d = Dissipation::default();
+                            for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                                nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
                             }
+                            *dis = d;
                         }
-                        f[k] = fi;
-                        t[k] = ti;
-                    }
-                });
-            nudged
-        };
+                        nudged
+                    })
+                    .reduce(|| false, |a, b| a || b);
+                let pf = &self.pair_force;
+                let start = &self.incidence_start;
+                let entries = &self.incidence;
+                let chunk = chunk_len(p.len());
+                p.force
+                    .par_chunks_mut(chunk)
+                    .zip(p.torque.par_chunks_mut(chunk))
+                    .enumerate()
+                    .for_each(|(c, (f, t))| {
+                        for k in 0..f.len() {
+                            let i = c * chunk + k;
+                            let mut fi = Vector3::zeros();
+                            let mut ti = Vector3::zeros();
+                            for &e in &entries[start[i] as usize..start[i + 1] as usize] {
+                                let q = &pf[(e >> 1) as usize];
+                                if e & 1 == 0 {
+                                    fi += q.force;
+                                    ti += q.torque_i;
+                                } else {
+                                    fi -= q.force;
+                                    ti += q.torque_j;
+                                }
+                            }
+                            f[k] = fi;
+                            t[k] = ti;
+                        }
+                    });
+                nudged
+            };
         if nudged {
             self.apply_nudges();
         }

@@ -137,8 +137,7 @@ impl SweepRunner<'_> {
                 let exp = if self.store.is_some_and(|s| s.resume) && file.exists() {
                     let (saved, engine) =
                         checkpoint::read(&file, key).map_err(Failure::bad_input)?;
-                    let mut exp =
-                        Experiment::new(&scene, self.stop.clone()).map_err(numerical)?;
+                    let mut exp = Experiment::new(&scene, self.stop.clone()).map_err(numerical)?;
                     exp.restore(&saved.at, saved.driver, &engine).map_err(|e| {
                         Failure::bad_input(format!("--resume: {}: {e}", file.display()))
                     })?;
