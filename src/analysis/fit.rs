@@ -2,7 +2,7 @@
 //! relations, with parameter uncertainties from the covariance σ² (JᵀJ)⁻¹ and the fit
 //! residual.
 
-use faer::linalg::solvers::SolveLstsq;
+use super::least_squares::{minimise, Stopping};
 use faer::Mat;
 use serde::Serialize;
 
@@ -218,36 +218,8 @@ pub struct Fit {
     pub x_range: (f64, f64),
 }
 
-fn residuals(model: Model, xs: &[f64], ys: &[f64], p: &[f64]) -> Vec<f64> {
-    xs.iter()
-        .zip(ys)
-        .map(|(&x, &y)| y - model.eval(x, p))
-        .collect()
-}
-
-fn cost(r: &[f64]) -> f64 {
-    r.iter().map(|v| v * v).sum()
-}
-
-/// ∂f/∂p by central differences (relative step 1e-6: truncation and round-off both
-/// near 1e-12 of f, enough for the Gauss–Newton direction and the covariance).
-fn jacobian(model: Model, xs: &[f64], p: &[f64]) -> Mat<f64> {
-    let m = p.len();
-    let mut j = Mat::<f64>::zeros(xs.len(), m);
-    for k in 0..m {
-        let h = 1e-6 * p[k].abs().max(1e-6);
-        let (mut up, mut down) = (p.to_vec(), p.to_vec());
-        up[k] += h;
-        down[k] -= h;
-        for (i, &x) in xs.iter().enumerate() {
-            j[(i, k)] = (model.eval(x, &up) - model.eval(x, &down)) / (2.0 * h);
-        }
-    }
-    j
-}
-
-/// Levenberg–Marquardt from `start`: each step solves `[J; √λ D] δ = [r; 0]` in the
-/// least-squares sense with faer's QR (D = the column norms of J, Marquardt's scaling).
+/// Levenberg–Marquardt from `start` ([`minimise`], to round-off: [`Stopping::CURVE`]),
+/// refused where the data leave a parameter free or put it outside the model's domain.
 pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Result<Fit, FitError> {
     let m = model.names().len();
     let n = xs.len();
@@ -282,61 +254,16 @@ pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Res
             )));
         }
     }
-    let mut p = start.unwrap_or_else(|| model.guess(xs, ys));
-    let mut r = residuals(model, xs, ys, &p);
-    let mut c = cost(&r);
-    if !c.is_finite() {
-        return Err(FitError::NotConverged(format!(
-            "{name}: the starting point {p:?} gives a non-finite residual"
-        )));
-    }
-    let mut lambda: f64 = 1e-3;
-    let mut iterations = 0;
-    for it in 0..500 {
-        iterations = it + 1;
-        let j = jacobian(model, xs, &p);
-        let mut a = Mat::<f64>::zeros(n + m, m);
-        let mut b = Mat::<f64>::zeros(n + m, 1);
-        for k in 0..m {
-            let norm = (0..n)
-                .map(|i| j[(i, k)] * j[(i, k)])
-                .sum::<f64>()
-                .sqrt()
-                .max(1e-300);
-            for i in 0..n {
-                a[(i, k)] = j[(i, k)];
-            }
-            a[(n + k, k)] = lambda.sqrt() * norm;
-        }
-        for i in 0..n {
-            b[(i, 0)] = r[i];
-        }
-        let delta = a.qr().solve_lstsq(&b);
-        let trial: Vec<f64> = (0..m).map(|k| p[k] + delta[(k, 0)]).collect();
-        let rt = residuals(model, xs, ys, &trial);
-        let ct = cost(&rt);
-        let step = (0..m)
-            .map(|k| (delta[(k, 0)] / p[k].abs().max(1e-12)).abs())
-            .fold(0.0, f64::max);
-        if ct.is_finite() && ct <= c {
-            let improvement = c - ct;
-            p = trial;
-            r = rt;
-            c = ct;
-            lambda = (lambda / 3.0).max(1e-12);
-            if step < 1e-13 || improvement <= 1e-15 * c.max(1e-300) && step < 1e-9 {
-                break;
-            }
-        } else {
-            lambda *= 4.0;
-            if lambda > 1e16 {
-                break;
-            }
-        }
-    }
-    // Covariance σ² (JᵀJ)⁻¹ at the optimum.
-    let j = jacobian(model, xs, &p);
-    let free = undetermined(&j, model.names());
+    let residual = |p: &[f64]| -> Vec<f64> {
+        xs.iter()
+            .zip(ys)
+            .map(|(&x, &y)| model.eval(x, p) - y)
+            .collect()
+    };
+    let start = start.unwrap_or_else(|| model.guess(xs, ys));
+    let minimum =
+        minimise(name, &residual, start, Stopping::CURVE).map_err(FitError::NotConverged)?;
+    let free = undetermined(&minimum.jacobian, model.names());
     if !free.is_empty() {
         return Err(FitError::Undetermined(format!(
             "{name}: the data do not determine {} (the fit does not change when {} \
@@ -348,33 +275,17 @@ pub fn fit(model: Model, xs: &[f64], ys: &[f64], start: Option<Vec<f64>>) -> Res
         )));
     }
     model
-        .params_in_domain(&p)
+        .params_in_domain(&minimum.params)
         .map_err(|e| FitError::Undetermined(format!("{name}: {e}")))?;
-    let mut jtj = Mat::<f64>::zeros(m, m);
-    for a in 0..m {
-        for b in 0..m {
-            jtj[(a, b)] = (0..n).map(|i| j[(i, a)] * j[(i, b)]).sum();
-        }
-    }
-    let identity = Mat::<f64>::from_fn(m, m, |a, b| if a == b { 1.0 } else { 0.0 });
-    let inv = jtj.qr().solve_lstsq(&identity);
-    let sigma2 = c / (n - m) as f64;
-    let uncertainty: Vec<f64> = (0..m)
-        .map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt())
-        .collect();
-    if p.iter().chain(&uncertainty).any(|v| !v.is_finite()) {
-        return Err(FitError::NotConverged(format!(
-            "{name}: the fit did not converge (parameters {p:?})"
-        )));
-    }
+    let ls = minimum.statistics(name).map_err(FitError::NotConverged)?;
     Ok(Fit {
         model,
         names: model.names().to_vec(),
-        params: p,
-        uncertainty,
-        rms_residual: (c / n as f64).sqrt(),
-        points: n,
-        iterations,
+        params: ls.params,
+        uncertainty: ls.uncertainty,
+        rms_residual: ls.rms_residual,
+        points: ls.points,
+        iterations: ls.iterations,
         x_range: bounds(xs),
     })
 }

@@ -1,7 +1,8 @@
-//! Levenberg–Marquardt on any residual vector r(p), for problems that are not one curve
-//! y = f(x): the calibration of a constitutive law on whole element-test paths. The
-//! same algorithm as `fit::fit` (faer QR steps, Marquardt scaling, covariance
-//! σ² (JᵀJ)⁻¹), with the Jacobian of the residual vector taken by central differences.
+//! Levenberg–Marquardt on any residual vector r(p): one curve y = f(x) (`fit::fit`) or
+//! the calibration of a constitutive law on whole element-test paths. Each step solves
+//! `[J; √λ D] δ = [−r; 0]` in the least-squares sense with faer's QR (D = the column
+//! norms of J, Marquardt's scaling); the Jacobian of the residual vector is taken by
+//! central differences, and the covariance is σ² (JᵀJ)⁻¹.
 
 use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
@@ -17,12 +18,53 @@ pub struct LeastSquares {
     pub iterations: usize,
 }
 
+/// When the iteration stops: after `max_iterations`, or when an accepted step is below
+/// `step` (relative, largest parameter), or improves the cost by less than
+/// `improvement` (relative) with a step below `slow_step`.
+#[derive(Clone, Copy, Debug)]
+pub struct Stopping {
+    pub max_iterations: usize,
+    pub step: f64,
+    pub improvement: f64,
+    pub slow_step: f64,
+}
+
+impl Stopping {
+    /// A calibration on element-test paths: each residual costs a return-mapping
+    /// integration of every path, and the data scatter far above 1e-8.
+    pub const PATHS: Stopping = Stopping {
+        max_iterations: 200,
+        step: 1e-12,
+        improvement: 1e-14,
+        slow_step: 1e-8,
+    };
+    /// One closed-form curve: cheap residuals, iterate to round-off.
+    pub const CURVE: Stopping = Stopping {
+        max_iterations: 500,
+        step: 1e-13,
+        improvement: 1e-15,
+        slow_step: 1e-9,
+    };
+}
+
+/// The minimum found and what the statistics need of it.
+pub struct Minimum {
+    pub params: Vec<f64>,
+    /// Σ r² at the minimum.
+    pub cost: f64,
+    /// ∂r/∂p at the minimum.
+    pub jacobian: Mat<f64>,
+    pub iterations: usize,
+}
+
 fn cost(r: &[f64]) -> f64 {
     r.iter().map(|v| v * v).sum()
 }
 
-/// ∂r/∂p, relative step 1e-6 (as `fit`): the residuals of an element test are smooth in
-/// the parameters when its return mapping is solved to round-off.
+/// ∂r/∂p by central differences (relative step 1e-6: truncation and round-off both
+/// near 1e-12 of r, enough for the Gauss–Newton direction and the covariance; the
+/// residuals of an element test are smooth in the parameters when its return mapping
+/// is solved to round-off).
 fn jacobian(residual: &dyn Fn(&[f64]) -> Vec<f64>, n: usize, p: &[f64]) -> Mat<f64> {
     let m = p.len();
     let mut j = Mat::<f64>::zeros(n, m);
@@ -39,12 +81,14 @@ fn jacobian(residual: &dyn Fn(&[f64]) -> Vec<f64>, n: usize, p: &[f64]) -> Mat<f
     j
 }
 
-/// Minimises Σ r(p)² from `start`; `what` names the problem in errors.
-pub fn least_squares(
+/// Minimises Σ r(p)² from `start` (Levenberg–Marquardt); `what` names the problem in
+/// errors. Refused when there are no more residuals than parameters.
+pub fn minimise(
     what: &str,
     residual: &dyn Fn(&[f64]) -> Vec<f64>,
     start: Vec<f64>,
-) -> Result<LeastSquares, String> {
+    stopping: Stopping,
+) -> Result<Minimum, String> {
     let m = start.len();
     let mut p = start;
     let mut r = residual(&p);
@@ -63,7 +107,7 @@ pub fn least_squares(
     }
     let mut lambda: f64 = 1e-3;
     let mut iterations = 0;
-    for it in 0..200 {
+    for it in 0..stopping.max_iterations {
         iterations = it + 1;
         let j = jacobian(residual, n, &p);
         let mut a = Mat::<f64>::zeros(n + m, m);
@@ -95,7 +139,9 @@ pub fn least_squares(
             r = rt;
             c = ct;
             lambda = (lambda / 3.0).max(1e-12);
-            if step < 1e-12 || improvement <= 1e-14 * c.max(1e-300) && step < 1e-8 {
+            if step < stopping.step
+                || improvement <= stopping.improvement * c.max(1e-300) && step < stopping.slow_step
+            {
                 break;
             }
         } else {
@@ -105,31 +151,61 @@ pub fn least_squares(
             }
         }
     }
-    let j = jacobian(residual, n, &p);
-    let mut jtj = Mat::<f64>::zeros(m, m);
-    for a in 0..m {
-        for b in 0..m {
-            jtj[(a, b)] = (0..n).map(|i| j[(i, a)] * j[(i, b)]).sum();
-        }
-    }
-    let identity = Mat::<f64>::from_fn(m, m, |a, b| if a == b { 1.0 } else { 0.0 });
-    let inv = jtj.qr().solve_lstsq(&identity);
-    let sigma2 = c / (n - m) as f64;
-    let uncertainty: Vec<f64> = (0..m)
-        .map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt())
-        .collect();
-    if p.iter().chain(&uncertainty).any(|v| !v.is_finite()) {
-        return Err(format!(
-            "{what}: the fit did not converge (parameters {p:?})"
-        ));
-    }
-    Ok(LeastSquares {
+    Ok(Minimum {
+        jacobian: jacobian(residual, n, &p),
         params: p,
-        uncertainty,
-        rms_residual: (c / n as f64).sqrt(),
-        points: n,
+        cost: c,
         iterations,
     })
+}
+
+impl Minimum {
+    /// The statistics of the minimum: the standard errors σ² (JᵀJ)⁻¹; refused when
+    /// they or the parameters are not finite.
+    pub fn statistics(self, what: &str) -> Result<LeastSquares, String> {
+        let j = &self.jacobian;
+        let (n, m) = (j.nrows(), j.ncols());
+        let mut jtj = Mat::<f64>::zeros(m, m);
+        for a in 0..m {
+            for b in 0..m {
+                jtj[(a, b)] = (0..n).map(|i| j[(i, a)] * j[(i, b)]).sum();
+            }
+        }
+        let identity = Mat::<f64>::from_fn(m, m, |a, b| if a == b { 1.0 } else { 0.0 });
+        let inv = jtj.qr().solve_lstsq(&identity);
+        let sigma2 = self.cost / (n - m) as f64;
+        let uncertainty: Vec<f64> = (0..m)
+            .map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt())
+            .collect();
+        if self
+            .params
+            .iter()
+            .chain(&uncertainty)
+            .any(|v| !v.is_finite())
+        {
+            return Err(format!(
+                "{what}: the fit did not converge (parameters {:?})",
+                self.params
+            ));
+        }
+        Ok(LeastSquares {
+            params: self.params,
+            uncertainty,
+            rms_residual: (self.cost / n as f64).sqrt(),
+            points: n,
+            iterations: self.iterations,
+        })
+    }
+}
+
+/// Minimises Σ r(p)² from `start` and gives the optimum's statistics ([`minimise`]
+/// with [`Stopping::PATHS`]); `what` names the problem in errors.
+pub fn least_squares(
+    what: &str,
+    residual: &dyn Fn(&[f64]) -> Vec<f64>,
+    start: Vec<f64>,
+) -> Result<LeastSquares, String> {
+    minimise(what, residual, start, Stopping::PATHS)?.statistics(what)
 }
 
 /// Ordinary linear least squares A x ≈ b (faer QR), with the standard errors of x.
