@@ -218,7 +218,7 @@ impl Point {
         let kp = 2.0 / 3.0 * self.p * h * b_n;
         let n_r = s_n * R23 * eta;
         let load = (2.0 * g * s_n * dq / R23 - k * n_r * dv) / (kp + 2.0 * g - k * dil * n_r);
-        if !(load > 0.0) {
+        if load.is_nan() || load <= 0.0 {
             let (p_t, q_t) = (self.p + k * dv, self.q + 3.0 * g * dq);
             self.elastic(dv, p_t, q_t);
             return;
@@ -274,6 +274,8 @@ pub struct Calibrated {
     pub notes: Vec<String>,
     /// The DEM end states the critical state line was fitted to: (path, p, e, ψ of the law).
     pub end_states: Vec<EndState>,
+    /// The prepared state of each fitted path (p, e): a FEM model's initial state.
+    pub initial_states: Vec<InitialState>,
     pub quality: Quality,
     pub p_range: (f64, f64),
     pub phi_range: (f64, f64),
@@ -289,6 +291,13 @@ pub struct EndState {
     /// ψ of the calibrated law at the DEM's end state (0: on the critical state line).
     pub psi: f64,
     pub stress_ratio: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct InitialState {
+    pub path: String,
+    pub p: f64,
+    pub e: f64,
 }
 
 /// Mean of the last `1/part` of a series (the DEM fluctuates by several per cent from
@@ -408,11 +417,11 @@ fn critical_state_line(
     let mut ps: Vec<f64> = ends.iter().map(|&(p, _)| p).collect();
     ps.sort_by(f64::total_cmp);
     let distinct = 1 + ps.windows(2).filter(|w| w[1] > 1.05 * w[0]).count();
-    if distinct < 3 || hi < 2.0 * lo {
+    if distinct < 3 || ends.len() < 4 || hi < 2.0 * lo {
         return fixed(format!(
             "xi fixed at {XI_DEFAULT} (Li & Wang 1998): end states at {distinct} distinct \
-             pressures over p = {lo:.4}–{hi:.4} cannot determine it (needs 3 and a pressure \
-             ratio of 2)"
+             pressures over p = {lo:.4}–{hi:.4} cannot determine it (needs 4 end states at \
+             3 pressures spanning a ratio of 2)"
         ));
     }
     let start = at_xi(XI_DEFAULT)?;
@@ -684,17 +693,25 @@ pub fn calibrate(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p.e[0]), b.max(p.e[0]))
         });
-    let two = e_hi - e_lo >= 0.02;
+    let classes = triaxial.iter().any(|p| p.loose) && triaxial.iter().any(|p| !p.loose);
+    let two = classes && e_hi - e_lo >= 0.02;
     if !two {
         notes.push(format!(
-            "c_h = 0: the states' void ratios span {:.4} only (< 0.02), which cannot separate \
-             c_h from h0",
-            e_hi - e_lo
+            "c_h = 0: {} (b0 ∝ h0 (1 − c_h e) (p/p_at)^(−1/2): states of one class differ in e \
+             only with p, so c_h cannot be told from h0)",
+            if classes {
+                format!(
+                    "the states' void ratios span {:.4} only (< 0.02)",
+                    e_hi - e_lo
+                )
+            } else {
+                "the sweep has no loose and dense states at the same pressures".to_string()
+            }
         ));
     }
-    let lead = if two { 2 } else { 1 };
-    // (h0, c_h) from the factors f_lo = h0 (1 − c_h e_lo), f_hi = h0 (1 − c_h e_hi).
-    let hardening = |v: &[f64]| -> (f64, f64) {
+    // (h0, c_h) from the factors f_lo = h0 (1 − c_h e_lo), f_hi = h0 (1 − c_h e_hi);
+    // with one factor (`two` false) c_h = 0.
+    let hardening = |v: &[f64], two: bool| -> (f64, f64) {
         if !two {
             return (v[0].exp(), 0.0);
         }
@@ -702,18 +719,21 @@ pub fn calibrate(
         let c_h = (f_lo - f_hi) / (f_lo * e_hi - f_hi * e_lo);
         (f_lo / (1.0 - c_h * e_lo), c_h)
     };
-    let unpack = |v: &[f64], free: &[Free]| -> Sanisand {
+    let unpack = |v: &[f64], free: &[Free], two: bool| -> Sanisand {
+        let lead = 1 + two as usize;
         let mut l = law;
-        (l.h0, l.c_h) = hardening(v);
+        (l.h0, l.c_h) = hardening(v, two);
         for (k, &w) in free.iter().enumerate() {
             set(&mut l, w, v[k + lead]);
         }
         l
     };
-    let valid = |l: &Sanisand| l.validate().is_ok() && 1.0 - l.c_h * e_hi > 0.0;
-    let fit = |free: &[Free]| -> Result<(LeastSquares, Sanisand), String> {
+    // DM04's range: 0 ≤ c_h < 1/e (a looser state hardens more slowly, never negatively).
+    let valid = |l: &Sanisand| l.validate().is_ok() && l.c_h >= 0.0 && 1.0 - l.c_h * e_hi > 0.0;
+    let fit = |free: &[Free], two: bool| -> Result<(LeastSquares, Sanisand), String> {
+        let lead = 1 + two as usize;
         let cost = |v: &[f64]| {
-            residuals(&unpack(v, free), triaxial)
+            residuals(&unpack(v, free, two), triaxial)
                 .iter()
                 .map(|r| r * r)
                 .sum::<f64>()
@@ -732,45 +752,75 @@ pub fn calibrate(
             .unwrap_or(start);
         let ls = least_squares(
             "SANISAND hardening",
-            &|v| residuals(&unpack(v, free), triaxial),
+            &|v| residuals(&unpack(v, free, two), triaxial),
             scan,
         )?;
-        let l = unpack(&ls.params, free);
+        let l = unpack(&ls.params, free, two);
         if !valid(&l) {
             return Err(format!(
-                "LM ended at an invalid law: h0 = {:.4e}, c_h = {:.4}, n_b = {:.4}, \
-                 A0 = {:.4}, n_d = {:.4} (valid: h0 > 0, 1 − c_h e > 0, n_b ≥ 0, n_d ≥ 0)",
+                "LM ended outside the law's range: h0 = {:.4e}, c_h = {:.4}, n_b = {:.4}, \
+                 A0 = {:.4}, n_d = {:.4} (valid: h0 > 0, 0 ≤ c_h < 1/e, n_b ≥ 0, n_d ≥ 0)",
                 l.h0, l.c_h, l.n_b, l.a0, l.n_d
             ));
         }
         Ok((ls, l))
     };
     // The route's point readings (a peak, a phase transformation, both within a few
-    // rows) are LM's start for n_b, A0 and n_d, refined with h0 and c_h on the whole
+    // rows) are LM's start for e0, n_b, A0 and n_d, refined with h0 and c_h on the whole
     // curves: on the law's own curves the readings alone were 1–20 % off and left an rms
-    // residual of 0.1. When the joint fit fails or ends outside the law's range, h0 and
-    // c_h are fitted alone (with what the route could not give).
+    // residual of 0.1 (ψ, on which everything volumetric hangs, moves with e0 by as much
+    // as the end states miss the critical state). When the joint fit fails or leaves the
+    // law's range, c_h = 0 is tried, then h0 (and c_h) alone with what the route could
+    // not give.
     let route = (law.n_b, law.a0, law.n_d, law.e_c0);
-    let joint = [Free::E0, Free::Nb, Free::A0, Free::Nd];
-    let (ls, free) = match fit(&joint) {
-        Ok((ls, l)) => {
-            notes.push(format!(
-                "e0, n_b, A0, n_d refined by LM with h0 and c_h from the route's readings \
-                 e0 = {:.5}, n_b = {:.4}, A0 = {:.4}, n_d = {:.4}",
-                route.3, route.0, route.1, route.2
-            ));
-            law = l;
-            (ls, joint.to_vec())
+    let joint = vec![Free::E0, Free::Nb, Free::A0, Free::Nd];
+    let mut attempts = vec![(joint.clone(), two)];
+    if two {
+        attempts.push((joint.clone(), false));
+    }
+    attempts.push((free.clone(), two));
+    if two {
+        attempts.push((free.clone(), false));
+    }
+    let mut failures = vec![];
+    let mut found = None;
+    for (which, two) in attempts {
+        match fit(&which, two) {
+            Ok((ls, l)) => {
+                found = Some((ls, l, which, two));
+                break;
+            }
+            Err(e) => failures.push(format!(
+                "{} with {}: {e}",
+                if which == joint {
+                    "the joint LM"
+                } else {
+                    "h0 alone"
+                },
+                if two { "c_h" } else { "c_h = 0" }
+            )),
         }
-        Err(e) => {
-            notes.push(format!(
-                "the joint LM of n_b, A0, n_d with h0, c_h failed ({e}): the route's readings kept"
-            ));
-            let (ls, l) = fit(&free).map_err(|e| format!("SANISAND: {e}"))?;
-            law = l;
-            (ls, free)
-        }
-    };
+    }
+    let (ls, fitted_law, free, two) = found.ok_or_else(|| {
+        format!(
+            "SANISAND: no LM ended at a valid law: {}",
+            failures.join("; ")
+        )
+    })?;
+    law = fitted_law;
+    notes.extend(failures);
+    if free == joint {
+        notes.push(format!(
+            "e0, n_b, A0, n_d refined by LM with h0{} from the route's readings e0 = {:.5}, \
+             n_b = {:.4}, A0 = {:.4}, n_d = {:.4}",
+            if two { " and c_h" } else { "" },
+            route.3,
+            route.0,
+            route.1,
+            route.2
+        ));
+    }
+    let lead = 1 + two as usize;
     if free.contains(&Free::Nb) {
         nb_err = None;
     }
@@ -787,9 +837,9 @@ pub fn calibrate(
             let h = 1e-6;
             let mut v = ls.params.clone();
             v[k] += h;
-            let (a, b) = hardening(&v);
+            let (a, b) = hardening(&v, two);
             v[k] -= 2.0 * h;
-            let (c, d) = hardening(&v);
+            let (c, d) = hardening(&v, two);
             ((a - c) / (2.0 * h), (b - d) / (2.0 * h))
         };
         let (mut sh, mut sc) = (0.0, 0.0);
@@ -805,6 +855,15 @@ pub fn calibrate(
             .position(|&f| f == w)
             .map(|k| ls.uncertainty[k + lead])
     };
+    // A zero standard error is a singular covariance (faer's least-squares inverse of a
+    // rank-deficient JᵀJ), not a perfect determination: null, and said.
+    if ls.uncertainty.iter().any(|&u| u.is_nan() || u <= 0.0) {
+        notes.push(
+            "the LM covariance is singular: the curves do not determine the fitted \
+             parameters separately (their uncertainties are null)"
+                .into(),
+        );
+    }
 
     let run = |paths: &[&ElementPath]| -> Result<Vec<_>, String> {
         paths
@@ -822,7 +881,7 @@ pub fn calibrate(
     let par = |symbol, value, uncertainty: Option<f64>, unit, meaning| Parameter {
         symbol,
         value,
-        uncertainty: uncertainty.filter(|u| u.is_finite()),
+        uncertainty: uncertainty.filter(|u| u.is_finite() && *u > 0.0),
         unit,
         meaning,
     };
@@ -960,6 +1019,14 @@ pub fn calibrate(
         parameters,
         notes,
         end_states,
+        initial_states: triaxial
+            .iter()
+            .map(|p| InitialState {
+                path: p.label.clone(),
+                p: p.p[0],
+                e: p.e[0],
+            })
+            .collect(),
         quality: Quality {
             rms_residual: ls.rms_residual,
             iterations: ls.iterations,

@@ -12,8 +12,20 @@
 //! softening is slower than the paths) and no dilatancy. A negative attraction (the
 //! critical friction growing with p) has no OpenSees counterpart: σ_Y = 0 then, and the
 //! snippet says so.
+//!
+//! OpenSees' `ManzariDafalias` (Ghofrani & Arduino) integrates the tensor equations of
+//! Dafalias & Manzari (2004) that `calibrate::sanisand` writes for triaxial states, with
+//! the same parameters in the same order (nDMaterial ManzariDafalias tag G0 nu e_init Mc
+//! c lambda_c e0 ksi P_atm m h0 ch nb A0 nd z_max cz Den IntScheme TanType JacoType TolF
+//! TolR): one material per state, which differ in e_init only. IntScheme 1 (modified
+//! Euler with error control): measured on a Toyoura set, its forward Euler (5) ended a
+//! drained triaxial path at q/p 2.30 and its Runge–Kutta (3) at 1.57 where modified
+//! Euler and the Rust integrator agree at 1.38. TanType 0 (elastic tangent) with
+//! Krylov–Newton: the continuum tangent (1) with Newton did not converge past the first
+//! steps.
 
 use super::calibration::Calibration;
+use crate::analysis::calibrate::sanisand::{self, Sanisand};
 use crate::outputs::atomically;
 use serde::Serialize;
 use std::path::Path;
@@ -34,6 +46,9 @@ struct Material {
     eta_cs: f64,
     /// `ops.nDMaterial(*material)`.
     material: Vec<serde_json::Value>,
+    /// SANISAND: the state's void ratio, set after the elastic confinement.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    e_init: Option<f64>,
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
@@ -42,8 +57,104 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
     })
 }
 
+/// The `nDMaterial ManzariDafalias` arguments after the tag, for a state of void ratio
+/// `e_init`; the density is 0 (quasi-static element tests).
+fn manzari_dafalias(law: &Sanisand, e_init: f64) -> Vec<f64> {
+    vec![
+        law.g0,
+        law.nu,
+        e_init,
+        law.m_c,
+        law.c,
+        law.lambda_c,
+        law.e_c0,
+        law.xi,
+        law.p_at,
+        law.m,
+        law.h0,
+        law.c_h,
+        law.n_b,
+        law.a0,
+        law.n_d,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        1.0,
+        1e-7,
+        1e-7,
+    ]
+}
+
+fn write_sanisand(
+    set: &sanisand::Calibrated,
+    dir: &Path,
+    units: &str,
+    materials: &mut Vec<Material>,
+) -> Result<(), String> {
+    let law = set.law;
+    let args = |e: f64| {
+        manzari_dafalias(&law, e)
+            .iter()
+            .map(|v| format!("{v:.9e}"))
+            .collect::<Vec<_>>()
+    };
+    let header = format!(
+        "# SANISAND (Dafalias & Manzari 2004), calibrated by grainlaw on the loose and dense\n\
+         # states together; stresses in {units} (P_atm = {:.6} is the reference pressure, not\n\
+         # an atmosphere), tension positive in OpenSees. Fabric off (z_max = cz = 0). Confine\n\
+         # in the elastic stage, set e to the state's void ratio (the confinement strain\n\
+         # counts in OpenSees' e = e_init − (1 + e_init) ε_v), then updateMaterialStage 1.\n",
+        law.p_at
+    );
+    let mut tcl = format!(
+        "{header}# nDMaterial ManzariDafalias tag G0 nu e_init Mc c lambda_c e0 ksi P_atm m h0 ch nb \
+         A0 nd z_max cz Den IntScheme TanType JacoType TolF TolR\n"
+    );
+    let mut py = format!(
+        "{header}import openseespy.opensees as ops\n\n\n\
+         def define(tag, state):\n    \"\"\"The material of one state (its void ratio).\"\"\"\n    \
+         ops.nDMaterial(\"ManzariDafalias\", tag, *ARGS[state])\n\n\nARGS = {{\n"
+    );
+    for (tag, st) in set.initial_states.iter().enumerate() {
+        let a = args(st.e);
+        tcl.push_str(&format!(
+            "# {} (p0 = {:.6}, e = {:.6})\nnDMaterial ManzariDafalias {} {}\n",
+            st.path,
+            st.p,
+            st.e,
+            tag + 1,
+            a.join(" ")
+        ));
+        let state = st.path.split_once('_').map_or("", |(_, s)| s);
+        py.push_str(&format!(
+            "    \"{state}\": [{}],  # p0 = {:.6}\n",
+            a.join(", "),
+            st.p
+        ));
+        let mut material = vec![serde_json::json!("ManzariDafalias"), serde_json::json!(1)];
+        material.extend(
+            manzari_dafalias(&law, st.e)
+                .into_iter()
+                .map(|v| serde_json::json!(v)),
+        );
+        materials.push(Material {
+            model: "sanisand".into(),
+            path: st.path.clone(),
+            p0: st.p,
+            eta_cs: law.m_c,
+            material,
+            e_init: Some(st.e),
+        });
+    }
+    py.push_str("}\n");
+    write(&dir.join("sanisand.tcl"), &tcl)?;
+    write(&dir.join("sanisand.py"), &py)
+}
+
 pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), String> {
-    if c.drucker_prager.is_empty() {
+    if c.drucker_prager.is_empty() && c.sanisand.is_none() {
         return Ok(());
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -114,6 +225,7 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                     .as_array()
                     .cloned()
                     .unwrap_or_default(),
+                    e_init: None,
                 });
             }
         }
@@ -138,6 +250,9 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
             ),
         };
         write(&dir.join("modified_cam_clay.txt"), &text)?;
+    }
+    if let Some(set) = &c.sanisand {
+        write_sanisand(set, dir, units, &mut materials)?;
     }
     let json = serde_json::to_string_pretty(&materials).map_err(|e| e.to_string())?;
     write(&dir.join("materials.json"), &json)?;
