@@ -18,9 +18,10 @@
 //! the same parameters in the same order (nDMaterial ManzariDafalias tag G0 nu e_init Mc
 //! c lambda_c e0 ksi P_atm m h0 ch nb A0 nd z_max cz Den IntScheme TanType JacoType TolF
 //! TolR): one material per state, which differ in e_init only. IntScheme 1 (modified
-//! Euler with error control): measured on a Toyoura set, its forward Euler (5) ended a
-//! drained triaxial path at q/p 2.30 and its Runge–Kutta (3) at 1.57 where modified
-//! Euler and the Rust integrator agree at 1.38. TanType 0 (elastic tangent) with
+//! Euler with error control): on DM04's Toyoura set (p0 = 200, e = 0.75, drained
+//! triaxial to ε_a = 0.1) it ends at q/p 1.382, its forward Euler (5) at 2.30 and its
+//! Runge–Kutta (3) at 1.57; modified Euler follows grainlaw's integrator on the
+//! calibrated laws to 1–2 % (VALIDATION.md). TanType 0 (elastic tangent) with
 //! Krylov–Newton: the continuum tangent (1) with Newton did not converge past the first
 //! steps.
 

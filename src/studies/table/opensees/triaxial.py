@@ -42,6 +42,10 @@ import openseespy.opensees as ops
 HERE = Path(__file__).resolve().parent
 
 
+class NotConverged(Exception):
+    pass
+
+
 def replay(material, p0, strains, e_init=None):
     """q/p, ε_v (compression positive, from the confined state) at the axial strains
     `strains` (ascending); `e_init` marks a ManzariDafalias material."""
@@ -94,10 +98,17 @@ def replay(material, p0, strains, e_init=None):
         # Krylov–Newton update.
         ops.integrator("DisplacementControl", 5, 3, -(target - done) / 4)
         if ops.analyze(4) != 0:
+            # Retried in 10, then 100 smaller steps (the ManzariDafalias' explicit
+            # integration is not smooth enough for Newton near its peak).
             ops.algorithm("KrylovNewton")
-            ops.integrator("DisplacementControl", 5, 3, -(target + ops.nodeDisp(5, 3) - z0) / 10)
-            if ops.analyze(10) != 0:
-                raise SystemExit(f"OpenSees: the axial step to ε_a = {target:.4g} did not converge")
+            for parts, algorithm in ((10, "KrylovNewton"), (100, "KrylovNewton"), (100, "NewtonLineSearch")):
+                ops.algorithm(algorithm)
+                ops.integrator("DisplacementControl", 5, 3, -(target + ops.nodeDisp(5, 3) - z0) / parts)
+                if ops.analyze(parts) == 0:
+                    break
+            else:
+                raise NotConverged(f"the axial step to ε_a = {target:.4g} did not converge")
+            ops.algorithm("KrylovNewton")
             if not sand:
                 ops.algorithm("Newton")
         done = target
@@ -120,7 +131,12 @@ def main():
         ea = [float(r["eps_a"]) for r in rows]
         eta = [float(r["stress_ratio"]) for r in rows]
         ev = [float(r["eps_v"]) for r in rows]
-        got = replay(m["material"], m["p0"], ea, m.get("e_init"))
+        try:
+            got = replay(m["material"], m["p0"], ea, m.get("e_init"))
+        except NotConverged as e:
+            print(f"opensees {m['model']} {m['path']}: {e}")
+            failed.append(f"{m['model']} {m['path']} ({e})")
+            continue
         peak = max(range(len(eta)), key=lambda i: eta[i])
         se = max(abs(x) for x in eta)
         sv = max(abs(x) for x in ev) or 1.0
