@@ -45,85 +45,91 @@ impl<L: ContactLaw> System<L> {
             inv_mass: &p.inv_mass,
             half_dt: 0.5 * dt,
         };
-        let nudged =
-            if rayon::current_num_threads() == 1 || self.pairs.len() < self.parallel_min_pairs {
-                let (force, torque) = (&mut p.force, &mut p.torque);
-                force.fill(Vector3::zeros());
-                torque.fill(Vector3::zeros());
-                let mut nudged = false;
-                for (((pairs, out), nudge), dis) in self
-                    .pairs
-                    .chunks_mut(BLOCK)
-                    .zip(self.pair_force.chunks_mut(BLOCK))
-                    .zip(self.pair_nudge.chunks_mut(BLOCK))
-                    .zip(&mut self.block_dissipation)
-                {
-                    let mut d = Dissipation::default();
-                    for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                        nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
-                        let (i, j) = (pair.i as usize, pair.j as usize);
-                        force[i] += o.force;
-                        torque[i] += o.torque_i;
-                        force[j] -= o.force;
-                        torque[j] += o.torque_j;
+        let nudged = if rayon::current_num_threads() == 1
+            || self.pairs.len() < self.parallel_min_pairs
+        {
+            let (force, torque) = (&mut p.force, &mut p.torque);
+            force.fill(Vector3::zeros());
+            torque.fill(Vector3::zeros());
+            let mut nudged = false;
+            for (((pairs, out), nudge), dis) in self
+                .pairs
+                .chunks_mut(BLOCK)
+                .zip(self.pair_force.chunks_mut(BLOCK))
+                .zip(self.pair_nudge.chunks_mut(BLOCK))
+                .zip(&mut self.block_dissipation)
+            {
+                let mut d = Dissipation::default();
+                for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                    let outcome = ctx.evaluate(&kin, pair, o, nu, &mut d);
+                    if outcome == Outcome::Apart {
+                        // Most pairs of a list are apart: nothing to add.
+                        continue;
                     }
-                    *dis = d;
+                    nudged |= outcome == Outcome::Nudged;
+                    let (i, j) = (pair.i as usize, pair.j as usize);
+                    force[i] += o.force;
+                    torque[i] += o.torque_i;
+                    force[j] -= o.force;
+                    torque[j] += o.torque_j;
                 }
-                nudged
-            } else {
-                let chunk = chunk_len(self.pairs.len()).next_multiple_of(BLOCK);
-                let nudged = self
-                    .pairs
-                    .par_chunks_mut(chunk)
-                    .zip(self.pair_force.par_chunks_mut(chunk))
-                    .zip(self.pair_nudge.par_chunks_mut(chunk))
-                    .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
-                    .map(|(((pairs, out), nudge), dis)| {
-                        let mut nudged = false;
-                        for (((pairs, out), nudge), dis) in pairs
-                            .chunks_mut(BLOCK)
-                            .zip(out.chunks_mut(BLOCK))
-                            .zip(nudge.chunks_mut(BLOCK))
-                            .zip(dis)
-                        {
-                            let mut d = Dissipation::default();
-                            for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                                nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d);
-                            }
-                            *dis = d;
+                *dis = d;
+            }
+            nudged
+        } else {
+            let chunk = chunk_len(self.pairs.len()).next_multiple_of(BLOCK);
+            let nudged = self
+                .pairs
+                .par_chunks_mut(chunk)
+                .zip(self.pair_force.par_chunks_mut(chunk))
+                .zip(self.pair_nudge.par_chunks_mut(chunk))
+                .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
+                .map(|(((pairs, out), nudge), dis)| {
+                    let mut nudged = false;
+                    for (((pairs, out), nudge), dis) in pairs
+                        .chunks_mut(BLOCK)
+                        .zip(out.chunks_mut(BLOCK))
+                        .zip(nudge.chunks_mut(BLOCK))
+                        .zip(dis)
+                    {
+                        let mut d = Dissipation::default();
+                        for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                            nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d) == Outcome::Nudged;
                         }
-                        nudged
-                    })
-                    .reduce(|| false, |a, b| a || b);
-                let pf = &self.pair_force;
-                let start = &self.incidence_start;
-                let entries = &self.incidence;
-                let chunk = chunk_len(p.len());
-                p.force
-                    .par_chunks_mut(chunk)
-                    .zip(p.torque.par_chunks_mut(chunk))
-                    .enumerate()
-                    .for_each(|(c, (f, t))| {
-                        for k in 0..f.len() {
-                            let i = c * chunk + k;
-                            let mut fi = Vector3::zeros();
-                            let mut ti = Vector3::zeros();
-                            for &e in &entries[start[i] as usize..start[i + 1] as usize] {
-                                let q = &pf[(e >> 1) as usize];
-                                if e & 1 == 0 {
-                                    fi += q.force;
-                                    ti += q.torque_i;
-                                } else {
-                                    fi -= q.force;
-                                    ti += q.torque_j;
-                                }
+                        *dis = d;
+                    }
+                    nudged
+                })
+                .reduce(|| false, |a, b| a || b);
+            let pf = &self.pair_force;
+            let start = &self.incidence_start;
+            let entries = &self.incidence;
+            let chunk = chunk_len(p.len());
+            p.force
+                .par_chunks_mut(chunk)
+                .zip(p.torque.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(c, (f, t))| {
+                    for k in 0..f.len() {
+                        let i = c * chunk + k;
+                        let mut fi = Vector3::zeros();
+                        let mut ti = Vector3::zeros();
+                        for &e in &entries[start[i] as usize..start[i + 1] as usize] {
+                            let q = &pf[(e >> 1) as usize];
+                            if e & 1 == 0 {
+                                fi += q.force;
+                                ti += q.torque_i;
+                            } else {
+                                fi -= q.force;
+                                ti += q.torque_j;
                             }
-                            f[k] = fi;
-                            t[k] = ti;
                         }
-                    });
-                nudged
-            };
+                        f[k] = fi;
+                        t[k] = ti;
+                    }
+                });
+            nudged
+        };
         if nudged {
             self.apply_nudges();
         }
@@ -165,6 +171,17 @@ pub(super) struct Kinematics<'a> {
     pub(super) half_dt: f64,
 }
 
+/// What a pair's evaluation did.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Outcome {
+    /// Apart beyond the law's reach: no force (`o` is zero).
+    Apart,
+    /// A force in `o`.
+    Force,
+    /// A force in `o` and a position correction in `nu`.
+    Nudged,
+}
+
 /// What every pair evaluation of one step shares.
 struct PairContext<'a, L> {
     law: &'a L,
@@ -179,7 +196,7 @@ struct PairContext<'a, L> {
 
 impl<L: ContactLaw> PairContext<'_, L> {
     /// Evaluate one pair into `o` (and `nu`, the position correction at touching or
-    /// parting), adding what it dissipated to `d`. Returns whether `nu` was set.
+    /// parting), adding what it dissipated to `d`.
     #[inline(always)]
     fn evaluate(
         &self,
@@ -188,7 +205,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         o: &mut PairForce,
         nu: &mut Vector3<f64>,
         d: &mut Dissipation,
-    ) -> bool {
+    ) -> Outcome {
         let (law, dt) = (self.law, self.dt);
         let (i, j) = (pair.i as usize, pair.j as usize);
         let r = k.x[i] - k.x[j] - self.images[pair.shift as usize];
@@ -202,7 +219,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
             if !within && (prev_d2.is_nan() || prev_d2 >= reach * reach) {
                 *o = PairForce::default();
                 pair.history = Default::default();
-                return false;
+                return Outcome::Apart;
             }
             let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
             if !touched_before {
@@ -215,14 +232,14 @@ impl<L: ContactLaw> PairContext<'_, L> {
                     pair.history = Default::default();
                     PairForce::default()
                 };
-                return false;
+                return Outcome::Force;
             }
             return self.parted(k, (i, j), r, &state, pair, within, o, nu, d);
         }
         let state = contact_state(k, &self.l, (i, j), r, d2.sqrt(), prev_d2);
         if touched_before || prev_d2.is_nan() {
             *o = law.interact(&state, &mut pair.history, dt, d);
-            return false;
+            return Outcome::Force;
         }
         self.touched(k, (i, j), r, &state, pair, o, nu, d)
     }
@@ -250,7 +267,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         o: &mut PairForce,
         nu: &mut Vector3<f64>,
         d: &mut Dissipation,
-    ) -> bool {
+    ) -> Outcome {
         let (law, dt) = (self.law, self.dt);
         let touch = state.radius_i + state.radius_j;
         let prev = with_overlap(state, touch - state.distance_prev_sq.sqrt());
@@ -276,7 +293,11 @@ impl<L: ContactLaw> PairContext<'_, L> {
             let stored = law.energy(state, &pair.history) - law.energy(&prev, &before);
             d.viscous += -work - stored - (*d - accounted).total();
         }
-        self.corrected
+        if self.corrected {
+            Outcome::Nudged
+        } else {
+            Outcome::Force
+        }
     }
 
     /// A pair that parted during this step, a fraction θ of the step after t_n: the
@@ -303,7 +324,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         o: &mut PairForce,
         nu: &mut Vector3<f64>,
         d: &mut Dissipation,
-    ) -> bool {
+    ) -> Outcome {
         let (law, dt) = (self.law, self.dt);
         let touch = state.radius_i + state.radius_j;
         let last = with_overlap(state, touch - state.distance_prev_sq.sqrt());
@@ -332,7 +353,11 @@ impl<L: ContactLaw> PairContext<'_, L> {
             let stored = law.energy(state, &pair.history) - law.energy(&last, &before);
             d.viscous += -work - stored - (*d - accounted).total();
         }
-        self.corrected
+        if self.corrected {
+            Outcome::Nudged
+        } else {
+            Outcome::Force
+        }
     }
 
     /// The in-contact force at the state `s` with history `h`, a probe that leaves the
