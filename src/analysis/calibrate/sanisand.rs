@@ -877,7 +877,15 @@ pub fn calibrate(
             .collect()
     };
     let fitted = run(triaxial)?;
-    let predicted = run(predicted)?;
+    // A path the law cannot follow to its end (the state leaves its range) is said in
+    // the notes rather than losing the whole set.
+    let mut predicted_errors = Vec::new();
+    for p in predicted {
+        match run(&[p]) {
+            Ok(mut e) => predicted_errors.append(&mut e),
+            Err(e) => notes.push(format!("{}: not predicted ({e})", p.label)),
+        }
+    }
     let par = |symbol, value, uncertainty: Option<f64>, unit, meaning| Parameter {
         symbol,
         value,
@@ -1031,7 +1039,7 @@ pub fn calibrate(
             rms_residual: ls.rms_residual,
             iterations: ls.iterations,
             fitted,
-            predicted,
+            predicted: predicted_errors,
         },
         p_range: range(&|p| p.p.clone()),
         phi_range: range(&|p| p.e.iter().map(|e| 1.0 / (1.0 + e)).collect()),
