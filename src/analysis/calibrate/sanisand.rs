@@ -42,8 +42,10 @@
 //! since K_p = 0 there); n_d from the phase-transformation points (dε_v^p = 0, where
 //! η = M^d) and A0 from the dilatancy slope d = dε_v^p/dε_q^p = A0 (M^d − η) along the
 //! paths; h0 and c_h by Levenberg–Marquardt on the whole q/p–ε_a and ε_v–ε_a curves of
-//! the loose and dense paths together (one set). What a sweep cannot determine this way
-//! (no peak, no phase transformation) joins that LM, and the notes say so.
+//! the loose and dense paths together (one set). The readings of e0, n_b, A0 and n_d are
+//! that LM's start and are refined with h0 and c_h (on the law's own curves the readings
+//! alone were 1–20 % off); what a sweep cannot read (no peak, no phase transformation)
+//! starts from DM04's Toyoura values. The notes say which.
 
 use super::{path_error, simulate, ElementPath, Material, Parameter, Quality, Test};
 use crate::analysis::least_squares::{least_squares, linear, LeastSquares};
