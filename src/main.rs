@@ -33,6 +33,10 @@ enum Command {
     /// Contact-law variants of one base scene over several seeds, in parallel; writes
     /// compare.csv, curves/*.csv, curves.nc, compare.png and summary.json in DIR.
     Compare(grainlaw::cli::compare::CompareArgs),
+    /// Speed against error: the time step, neighbour skin, system size and strain rate
+    /// varied around a default; writes accuracy.csv and pareto.png in DIR and prints the
+    /// cheapest setting within --tolerance on q/p.
+    Accuracy(grainlaw::cli::accuracy::AccuracyArgs),
 }
 
 /// Standard output that tolerates a closed pipe (`grainlaw fit … | head`): the
@@ -63,6 +67,7 @@ fn main() -> ExitCode {
         Command::Run(args) => grainlaw::cli::run::run(&args),
         Command::Table(args) => grainlaw::cli::table::run(&args),
         Command::Compare(args) => grainlaw::cli::compare::run(&args),
+        Command::Accuracy(args) => grainlaw::cli::accuracy::run(&args),
         Command::Fit(args) => grainlaw::cli::fit::run(&args).map(|json| out(&format!("{json}\n"))),
     };
     match result {

@@ -72,12 +72,15 @@ fn every_scene_in_data_scenes_runs() {
     let mut names: Vec<PathBuf> = std::fs::read_dir(repo("data/scenes"))
         .unwrap()
         .map(|e| e.unwrap().path())
-        // Sweep files (a `[sweep]` table, no stages) are `grainlaw table`'s and compare
-        // files (`[compare]`) `grainlaw compare`'s (tests/compare.rs), not scenes.
+        // Sweep files (a `[sweep]` table, no stages) are `grainlaw table`'s, compare
+        // files (`[compare]`) `grainlaw compare`'s (tests/compare.rs) and accuracy files
+        // (`[accuracy]`) `grainlaw accuracy`'s (tests/accuracy.rs), not scenes.
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .filter(|p| {
             let text = std::fs::read_to_string(p).unwrap();
-            !text.contains("\n[sweep]") && !text.contains("\n[compare]")
+            !text.contains("\n[sweep]")
+                && !text.contains("\n[compare]")
+                && !text.contains("\n[accuracy]")
         })
         .collect();
     names.sort();

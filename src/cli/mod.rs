@@ -1,6 +1,7 @@
 //! The commands. Each takes its clap arguments, runs the library, and turns errors
 //! into messages.
 
+pub mod accuracy;
 pub mod bench;
 pub mod cg;
 pub mod collide;

@@ -2,5 +2,6 @@
 //! fitted and tabulated for continuum codes) and [`compare`] (contact-law variants over
 //! seeds, from one base scene).
 
+pub mod accuracy;
 pub mod compare;
 pub mod table;

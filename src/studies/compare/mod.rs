@@ -30,8 +30,8 @@ mod stats;
 pub use file::{CompareFile, Preparation, Variant, MAX_SEEDS};
 pub use runner::{run_compare, task_count, Outcome, Run, RunError};
 pub use stats::{
-    analyse, mean_sem, second_order_density, series, summary, Analysis, Quantity, Stat,
-    VariantPath, GRID,
+    analyse, mean_sem, run_summary, second_order_density, series, summary, Analysis, Quantity,
+    Stat, VariantPath, GRID,
 };
 
 use crate::outputs::{atomically, Table};
