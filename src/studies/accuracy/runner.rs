@@ -273,7 +273,8 @@ fn run_inner(
     exp.prepare(&mut |_, _, _| {})?;
     let p = exp.rows.last().map_or(f64::NAN, |r| r.tensors.p);
     let tolerance = scene.preparation.pressure_tolerance;
-    if !((p - p0).abs() <= tolerance * p0) {
+    // NaN (no row) is off target too.
+    if (p - p0).abs().is_nan() || (p - p0).abs() > tolerance * p0 {
         return Err(format!(
             "the prepared packing drifted off its pressure at this time step: p = {p:.4e} \
              after {SETTLE_STEPS} steps (target {p0:e} within {tolerance:e})"
