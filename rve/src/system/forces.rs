@@ -225,13 +225,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
             if !touched_before {
                 // Apart but within the law's reach (only laws with a reach get here):
                 // the long-range force alone; or just out of it.
-                *o = if within {
-                    law.interact_gap(&state, &mut pair.history, d)
-                } else {
-                    law.release(&state, &mut pair.history, d);
-                    pair.history = Default::default();
-                    PairForce::default()
-                };
+                *o = self.apart(&state, &mut pair.history, within, d);
                 return Outcome::Force;
             }
             return self.parted(k, (i, j), r, &state, pair, within, o, nu, d);
@@ -331,13 +325,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         let theta = crossing(last.overlap, state.overlap);
         let before = pair.history;
         let accounted = *d;
-        let gap = if within {
-            law.interact_gap(state, &mut pair.history, d)
-        } else {
-            law.release(state, &mut pair.history, d);
-            pair.history = Default::default();
-            PairForce::default()
-        };
+        let gap = self.apart(state, &mut pair.history, within, d);
         let jump = if self.corrected {
             let jump = self.jump(&with_overlap(state, 0.0), &before);
             *nu = jump.force * (-0.5 * (1.0 - theta).powi(2) * dt * dt);
@@ -357,6 +345,25 @@ impl<L: ContactLaw> PairContext<'_, L> {
             Outcome::Nudged
         } else {
             Outcome::Force
+        }
+    }
+
+    /// The force of a pair apart: the long-range force within the law's reach; beyond
+    /// it none, and the history goes (the springs' energy dissipated).
+    #[inline]
+    fn apart(
+        &self,
+        s: &ContactState,
+        h: &mut L::History,
+        within: bool,
+        d: &mut Dissipation,
+    ) -> PairForce {
+        if within {
+            self.law.interact_gap(s, h, d)
+        } else {
+            self.law.release(s, h, d);
+            *h = Default::default();
+            PairForce::default()
         }
     }
 
