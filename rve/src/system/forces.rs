@@ -263,8 +263,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         d: &mut Dissipation,
     ) -> Outcome {
         let (law, dt) = (self.law, self.dt);
-        let touch = state.radius_i + state.radius_j;
-        let prev = with_overlap(state, touch - state.distance_prev_sq.sqrt());
+        let prev = at_previous_step(state);
         let theta = crossing(state.overlap, prev.overlap);
         let before = pair.history;
         let accounted = *d;
@@ -282,16 +281,11 @@ impl<L: ContactLaw> PairContext<'_, L> {
         };
         *o = add(&f, &scaled(&jump, theta - 0.5));
         if self.booked {
-            let work = 0.5 * dt * self.power(k, i, j, r, &add(&f, &outside))
-                + (theta - 0.5) * dt * self.power(k, i, j, r, &jump);
+            let kicked = add(&f, &outside);
             let stored = law.energy(state, &pair.history) - law.energy(&prev, &before);
-            d.viscous += -work - stored - (*d - accounted).total();
+            self.book(k, (i, j), r, (&kicked, &jump, theta), stored, accounted, d);
         }
-        if self.corrected {
-            Outcome::Nudged
-        } else {
-            Outcome::Force
-        }
+        self.event()
     }
 
     /// A pair that parted during this step, a fraction θ of the step after t_n: the
@@ -320,8 +314,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         d: &mut Dissipation,
     ) -> Outcome {
         let (law, dt) = (self.law, self.dt);
-        let touch = state.radius_i + state.radius_j;
-        let last = with_overlap(state, touch - state.distance_prev_sq.sqrt());
+        let last = at_previous_step(state);
         let theta = crossing(last.overlap, state.overlap);
         let before = pair.history;
         let accounted = *d;
@@ -335,12 +328,39 @@ impl<L: ContactLaw> PairContext<'_, L> {
         };
         *o = add(&gap, &scaled(&jump, theta - 0.5));
         if self.booked {
-            let f_last = self.probe(&last, &before);
-            let work = 0.5 * dt * self.power(k, i, j, r, &add(&f_last, &gap))
-                + (theta - 0.5) * dt * self.power(k, i, j, r, &jump);
+            let kicked = add(&self.probe(&last, &before), &gap);
             let stored = law.energy(state, &pair.history) - law.energy(&last, &before);
-            d.viscous += -work - stored - (*d - accounted).total();
+            self.book(k, (i, j), r, (&kicked, &jump, theta), stored, accounted, d);
         }
+        self.event()
+    }
+
+    /// Books, as viscous, the leapfrog's work at a touching or parting step less the
+    /// stored energy's change, beyond what the parts accounted since `accounted`:
+    /// the half kick ½ dt of the force `kicked` and both kicks (θ − ½) dt of the jump's
+    /// correction.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn book(
+        &self,
+        k: &Kinematics,
+        (i, j): (usize, usize),
+        r: Vector3<f64>,
+        (kicked, jump, theta): (&PairForce, &PairForce, f64),
+        stored: f64,
+        accounted: Dissipation,
+        d: &mut Dissipation,
+    ) {
+        let dt = self.dt;
+        let work = 0.5 * dt * self.power(k, i, j, r, kicked)
+            + (theta - 0.5) * dt * self.power(k, i, j, r, jump);
+        d.viscous += -work - stored - (*d - accounted).total();
+    }
+
+    /// What a touching or parting step did: with a jumping law it set a position
+    /// correction.
+    #[inline]
+    fn event(&self) -> Outcome {
         if self.corrected {
             Outcome::Nudged
         } else {
@@ -479,6 +499,12 @@ fn add(a: &PairForce, b: &PairForce) -> PairForce {
         torque_i: a.torque_i + b.torque_i,
         torque_j: a.torque_j + b.torque_j,
     }
+}
+
+/// The contact state with the overlap of the previous evaluation (the arms follow).
+#[inline]
+fn at_previous_step(s: &ContactState) -> ContactState {
+    with_overlap(s, s.radius_i + s.radius_j - s.distance_prev_sq.sqrt())
 }
 
 /// The contact state with its overlap set to `overlap` (the arms follow).
