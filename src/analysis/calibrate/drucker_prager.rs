@@ -19,7 +19,8 @@ use super::{
     angle_deg, path_error, root, simulate, ElementPath, Material, Parameter, Quality, Test,
 };
 use crate::analysis::fit::{fit, Model};
-use crate::analysis::least_squares::least_squares;
+use crate::analysis::least_squares::{minimise, LeastSquares, Stopping};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The plastic parameters (the elastic ones are the state's).
@@ -228,20 +229,30 @@ pub struct Elastic {
     pub shear: f64,
 }
 
-/// The data-driven start: η_cs from the last fifth, the peak and the dilatancy ratio
-/// from the curves, ξ_r from the strain at the peak.
-fn guess(paths: &[&ElementPath], a: f64) -> Hardening {
+/// The data-driven start: η_cs from the last fifth of the curves. Curves with a peak:
+/// η_p and d_p from the largest q/p and dilatancy ratio, ξ_h from the strain at the
+/// peak. Curves without one (η_p = η_cs, no softening): ξ_h from the strain where q/p
+/// first reaches nine tenths of its end, d_p the dilatancy ratio of the second half of
+/// the paths, where a class that contracts to the end (loose states) has its steady
+/// rate; the largest ratio of such a curve is a fluctuation, and LM started from it
+/// dilating runs off to r_s → ∞.
+fn guess(paths: &[&ElementPath], a: f64, peaked: bool) -> Hardening {
     let mut eta_cs = 0.0;
     let mut eta_peak: f64 = 0.0;
     let mut q_peak_strain = 0.0;
+    let mut rise_strain = 0.0;
     let mut dmax: f64 = f64::NEG_INFINITY;
+    let mut d_tail = 0.0;
     for path in paths {
         let n = path.len();
         let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
-        eta_cs += eta[4 * n / 5..].iter().sum::<f64>() / (n - 4 * n / 5) as f64;
+        let tail = eta[4 * n / 5..].iter().sum::<f64>() / (n - 4 * n / 5) as f64;
+        eta_cs += tail;
         let k = (0..n).max_by(|&x, &y| eta[x].total_cmp(&eta[y])).unwrap();
         eta_peak = eta_peak.max(eta[k]);
         q_peak_strain += path.eps_q[k];
+        let rise = (0..n).find(|&i| eta[i] >= 0.9 * tail).unwrap_or(n - 1);
+        rise_strain += path.eps_q[rise];
         let w = (n / 10).max(2);
         for i in 0..n - w {
             let dq = path.eps_q[i + w] - path.eps_q[i];
@@ -249,18 +260,33 @@ fn guess(paths: &[&ElementPath], a: f64) -> Hardening {
                 dmax = dmax.max(-(path.eps_v[i + w] - path.eps_v[i]) / dq);
             }
         }
+        let (h, e) = (n / 2, n - 1);
+        d_tail -= (path.eps_v[e] - path.eps_v[h]) / (path.eps_q[e] - path.eps_q[h]).max(1e-12);
     }
     let m = paths.len() as f64;
     eta_cs /= m;
-    Hardening {
-        eta0: 0.3 * eta_cs,
-        eta_p: eta_peak,
-        eta_cs,
-        xi_h: (q_peak_strain / m / 3.0).clamp(5e-4, 2e-2),
-        r_s: 20.0,
-        d0: 0.0,
-        d_p: dmax,
-        a,
+    if peaked {
+        Hardening {
+            eta0: 0.3 * eta_cs,
+            eta_p: eta_peak,
+            eta_cs,
+            xi_h: (q_peak_strain / m / 3.0).clamp(5e-4, 2e-2),
+            r_s: 20.0,
+            d0: 0.0,
+            d_p: dmax,
+            a,
+        }
+    } else {
+        Hardening {
+            eta0: 0.3 * eta_cs,
+            eta_p: eta_cs,
+            eta_cs,
+            xi_h: (rise_strain / m / 3.0).clamp(5e-4, 2e-2),
+            r_s: 1.0,
+            d0: 0.0,
+            d_p: d_tail / m,
+            a,
+        }
     }
 }
 
@@ -325,76 +351,114 @@ pub fn calibrate(
     // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
     // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
     // shear strain, r_s ≥ 0) kept.
-    let guessed = guess(fitted, a);
     let reach = fitted
         .iter()
         .map(|p| p.eps_q.last().copied().unwrap_or(0.0))
         .fold(0.0, f64::max);
-    let mut best: Option<crate::analysis::least_squares::LeastSquares> = None;
-    let mut failures = Vec::new();
     // Curves without a peak (loose states) leave the peak amplitude and the softening
     // scale trading off against each other: there η_p = η_cs, one parameter less.
     // The reduced law is tried too when the curves peak, and the full one when they do
     // not: the best valid optimum of all starts is kept.
-    let mut variants = vec![has_peak(fitted)];
-    variants.push(!variants[0]);
-    for peaked in variants {
-        // LM runs on t with r_s = t² and on ±ξ_h: the bounds r_s ≥ 0 (a curve still
-        // rising at its end has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
-        let expand = |v: &[f64]| -> Vec<f64> {
-            let mut full = v.to_vec();
-            if !peaked {
-                full.insert(1, v[1]);
-            }
-            full[3] = full[3].abs();
-            full[4] *= full[4];
-            full
-        };
-        let reduce = |v: Vec<f64>| -> Vec<f64> {
-            let mut v = v;
-            v[4] = v[4].max(0.0).sqrt();
-            if !peaked {
-                v.remove(1);
-            }
-            v
-        };
-        let expand_uncertainty = |v: &[f64], t: f64| -> Vec<f64> {
-            let mut full = v.to_vec();
-            if !peaked {
-                full.insert(1, v[1]);
-            }
-            full[4] *= 2.0 * t.abs();
-            full
-        };
-        for scale in [1.0, 0.3, 3.0] {
-            let mut start = guessed;
+    let first = has_peak(fitted);
+    let starts: Vec<(bool, f64)> = [first, !first]
+        .into_iter()
+        .flat_map(|peaked| [1.0, 0.3, 3.0].map(|scale| (peaked, scale)))
+        .collect();
+    let what = format!("Drucker–Prager ({states})");
+    // Each start's LM is independent (and costs seconds): on the pool, in order.
+    let runs: Vec<Result<LeastSquares, String>> = starts
+        .par_iter()
+        .map(|&(peaked, scale)| {
+            let mut start = guess(fitted, a, peaked);
             start.xi_h *= scale;
-            match least_squares(
-                &format!("Drucker–Prager ({states})"),
-                &|v| residuals(Hardening::from_vec(&expand(v), a), fitted),
-                reduce(start.to_vec()),
-            ) {
-                Ok(mut ls) => {
-                    let t = ls.params[if peaked { 4 } else { 3 }];
-                    ls.uncertainty = expand_uncertainty(&ls.uncertainty, t);
-                    ls.params = expand(&ls.params);
-                    let h = Hardening::from_vec(&ls.params, a);
-                    let valid = h.eta_cs > 0.0 && h.xi_h > 0.0 && h.xi_h < reach && h.r_s >= 0.0;
-                    if !valid {
-                        failures.push(format!(
-                            "from ξ_h = {:.3e}: η_cs = {:.4}, ξ_h = {:.4e}, r_s = {:.4e} \
-                         (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, r_s ≥ 0)",
-                            start.xi_h, h.eta_cs, h.xi_h, h.r_s
-                        ));
-                    } else if best
-                        .as_ref()
-                        .is_none_or(|b| ls.rms_residual < b.rms_residual)
-                    {
-                        best = Some(ls);
-                    }
+            // The law's parameters as LM's vector and back: without a peak η_p = η_cs.
+            let shrink = |v: Vec<f64>| -> Vec<f64> {
+                let mut v = v;
+                if !peaked {
+                    v.remove(1);
                 }
-                Err(e) => failures.push(e),
+                v
+            };
+            let widen = |v: &[f64]| -> Vec<f64> {
+                let mut full = v.to_vec();
+                if !peaked {
+                    full.insert(1, v[1]);
+                }
+                full
+            };
+            // LM runs on t with r_s = t² and on ±ξ_h: the bounds r_s ≥ 0 (a curve still
+            // rising at its end has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
+            let expand = |v: &[f64]| -> Vec<f64> {
+                let mut full = widen(v);
+                full[3] = full[3].abs();
+                full[4] *= full[4];
+                full
+            };
+            let mut v = start.to_vec();
+            v[4] = v[4].max(0.0).sqrt();
+            let found = minimise(
+                &what,
+                &|v| residuals(Hardening::from_vec(&expand(v), a), fitted),
+                shrink(v),
+                Stopping::PATHS,
+            )?;
+            let law = Hardening::from_vec(&expand(&found.params), a);
+            // The standard errors in the law's own parameters (r_s, not t): at the bound
+            // r_s = 0, where a class without softening puts its optimum, ∂r/∂t = 2t ∂r/∂r_s
+            // vanishes, JᵀJ in t is singular and the fit, a valid law, would be refused.
+            let at = minimise(
+                &what,
+                &|v| residuals(Hardening::from_vec(&widen(v), a), fitted),
+                shrink(law.to_vec()),
+                Stopping {
+                    max_iterations: 0,
+                    ..Stopping::PATHS
+                },
+            )?;
+            let mut ls = at
+                .statistics(&what)
+                .map_err(|e| format!("{e} from ξ_h = {:.3e} (peak: {peaked})", start.xi_h))?;
+            ls.iterations = found.iterations;
+            ls.params = widen(&ls.params);
+            ls.uncertainty = widen(&ls.uncertainty);
+            let valid = law.eta_cs > 0.0 && law.xi_h > 0.0 && law.xi_h < reach && law.r_s >= 0.0;
+            // A peak whose softening does not act within the paths (r_s ξ ≪ 1 at their
+            // largest shear) is seen only through (η_p − η_cs) r_s, a linear drift of η:
+            // η_cs is then any value along that valley (LM stops anywhere on it), and
+            // the curves are the reduced law's, which the other variant fits. Kept when
+            // the paths see at least a tenth of the drop to η_cs (1 − e^(−r_s ξ) ≥ 0.1).
+            let softened = 1.0 - (-law.r_s * reach).exp();
+            let determined = !peaked || softened >= 0.1;
+            if !valid {
+                Err(format!(
+                    "from ξ_h = {:.3e} (peak: {peaked}): η_cs = {:.4}, ξ_h = {:.4e}, \
+                     r_s = {:.4e} (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, r_s ≥ 0)",
+                    start.xi_h, law.eta_cs, law.xi_h, law.r_s
+                ))
+            } else if !determined {
+                Err(format!(
+                    "from ξ_h = {:.3e} (peak: {peaked}): r_s = {:.4e}, the paths see \
+                     {:.1e} of the softening (needed: 0.1): η_cs = {:.4} is not determined",
+                    start.xi_h, law.r_s, softened, law.eta_cs
+                ))
+            } else {
+                Ok(ls)
             }
+        })
+        .collect();
+    let mut best: Option<LeastSquares> = None;
+    let mut failures = Vec::new();
+    for run in runs {
+        match run {
+            Ok(ls) => {
+                if best
+                    .as_ref()
+                    .is_none_or(|b| ls.rms_residual < b.rms_residual)
+                {
+                    best = Some(ls);
+                }
+            }
+            Err(e) => failures.push(e),
         }
     }
     let ls = best.ok_or_else(|| {

@@ -107,6 +107,66 @@ fn drucker_prager_recovers_its_own_parameters() {
     assert!(c.quality.rms_residual < 1e-4, "{}", c.quality.rms_residual);
 }
 
+/// Drucker–Prager without a peak and without softening (η_p = η_cs, r_s = 0: the loose
+/// DEM states, which harden to a plateau and contract to the end): the optimum sits on
+/// the bound r_s = 0, where LM's variable t (r_s = t²) has a vanishing Jacobian column;
+/// the standard errors are taken in r_s, so the law comes back instead of being refused
+/// as "did not converge". Triaxial compressions at p = 100, 200, 400 (η 0.4 → 0.75 over
+/// ξ_h = 6e-3, dilatancy 0.15 → −0.1, K = 2e4, G = 1e4), 200 rows to ε_a = 0.1. The
+/// curves saturate (e^(−ξ/ξ_h) < 1e-5 in the last fifth), so a is read off within 1e-3 of
+/// a stress unit and the others, with the calibration's own integrator, within 1e-3
+/// relative; the softening over the paths' plastic shear, r_s ξ, below 1e-3.
+#[test]
+fn drucker_prager_recovers_a_law_without_softening() {
+    let truth = drucker_prager::Hardening {
+        eta0: 0.4,
+        eta_p: 0.75,
+        eta_cs: 0.75,
+        xi_h: 6e-3,
+        r_s: 0.0,
+        d0: 0.15,
+        d_p: -0.1,
+        a: 0.0,
+    };
+    let paths: Vec<ElementPath> = [100.0, 200.0, 400.0]
+        .iter()
+        .map(|&p| {
+            let m = drucker_prager::Point {
+                law: truth,
+                k: 2e4,
+                g: 1e4,
+                p,
+                q: 0.0,
+                xi: 0.0,
+            };
+            let mut path = synthetic(m, Test::Triaxial, 0.1, 0.0, 200, 0.7);
+            path.loose = true;
+            path
+        })
+        .collect();
+    let refs: Vec<&ElementPath> = paths.iter().collect();
+    let c = drucker_prager::calibrate("loose", &refs, &[]).unwrap();
+    let got = c.law;
+    for (name, g, w) in [
+        ("eta0", got.eta0, truth.eta0),
+        ("eta_p", got.eta_p, truth.eta_p),
+        ("eta_cs", got.eta_cs, truth.eta_cs),
+        ("xi_h", got.xi_h, truth.xi_h),
+        ("d0", got.d0, truth.d0),
+        ("d_p", got.d_p, truth.d_p),
+    ] {
+        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
+    }
+    let reach = paths
+        .iter()
+        .map(|p| p.eps_q.last().copied().unwrap())
+        .fold(0.0, f64::max);
+    assert!(got.r_s * reach < 1e-3, "r_s = {}", got.r_s);
+    assert!(got.a.abs() < 1e-3, "a = {}", got.a);
+    let r_s = c.parameters.iter().find(|p| p.symbol == "r_s").unwrap();
+    assert!(r_s.uncertainty.is_some_and(f64::is_finite), "{r_s:?}");
+}
+
 /// Modified Cam-Clay: λ = 0.1, κ = 0.02, M = 1.2, N = 2.0, ν = 0.25. An isotropic
 /// loading–unloading from a normally consolidated state at p = 100 (ε_v to 0.05, back
 /// by 0.02), triaxial compressions of normally consolidated states at 100, 200, 400 to
