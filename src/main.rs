@@ -37,6 +37,11 @@ enum Command {
     /// varied around a default; writes accuracy.csv and pareto.png in DIR and prints the
     /// cheapest setting within --tolerance on q/p.
     Accuracy(grainlaw::cli::accuracy::AccuracyArgs),
+    /// One task of a sweep planned by `table --slurm` (what each Slurm array task runs),
+    /// or `merge`: the tables from the finished tasks.
+    Task(grainlaw::cli::task::TaskArgs),
+    /// The tasks of a planned sweep: done, running, pending, failed, missing.
+    Status(grainlaw::cli::task::StatusArgs),
 }
 
 /// Standard output that tolerates a closed pipe (`grainlaw fit … | head`): the
@@ -68,6 +73,8 @@ fn main() -> ExitCode {
         Command::Table(args) => grainlaw::cli::table::run(&args),
         Command::Compare(args) => grainlaw::cli::compare::run(&args),
         Command::Accuracy(args) => grainlaw::cli::accuracy::run(&args),
+        Command::Task(args) => grainlaw::cli::task::run(&args),
+        Command::Status(args) => grainlaw::cli::task::status(&args),
         Command::Fit(args) => grainlaw::cli::fit::run(&args).map(|json| out(&format!("{json}\n"))),
     };
     match result {

@@ -398,7 +398,7 @@ fn grainlaw_table(sweep: &Path, out: &Path, extra: &[&str]) -> Command {
 
 /// `grainlaw table` killed with SIGKILL during a path, once another has finished:
 /// `--resume` takes the prepared states and exactly the finished paths from
-/// `checkpoints/` (and says how many: none is run again), runs the path that was cut
+/// `tasks/` (and says how many: none is run again), runs the path that was cut
 /// from its start (its state) and the rest, and writes the table and the paths of the
 /// sweep uninterrupted, byte for byte.
 #[test]
@@ -409,21 +409,32 @@ fn table_killed_mid_sweep_resumes_with_what_it_finished() {
     let reference = dir.join("reference");
     let (code, err) = finish(&mut grainlaw_table(&sweep, &reference, &[]));
     assert_eq!(code, Some(0), "{err}");
-    assert!(
-        !reference.join("checkpoints").exists(),
-        "removed once written"
-    );
+    for kept in ["tasks", "plan.json"] {
+        assert!(
+            !reference.join(kept).exists(),
+            "{kept} removed once written"
+        );
+    }
 
     let out = dir.join("out");
     let mut child = grainlaw_table(&sweep, &out, &[]).spawn().unwrap();
-    let store = out.join("checkpoints");
-    let t0 = Instant::now();
-    let path_done = || {
-        std::fs::read_dir(&store).is_ok_and(|d| {
-            d.flatten()
-                .any(|e| e.file_name().to_string_lossy().starts_with("path_"))
+    let store = out.join("tasks");
+    // The paths kept so far, each in its task's folder `tasks/INDEX/`.
+    let kept_paths = || {
+        std::fs::read_dir(&store).map_or(0, |tasks| {
+            tasks
+                .flatten()
+                .filter_map(|t| std::fs::read_dir(t.path()).ok())
+                .flat_map(|files| files.flatten())
+                .filter(|e| {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    n.starts_with("path_") && n.ends_with(".bin")
+                })
+                .count()
         })
     };
+    let t0 = Instant::now();
+    let path_done = || kept_paths() > 0;
     while !path_done() {
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended first");
         assert!(
@@ -437,14 +448,7 @@ fn table_killed_mid_sweep_resumes_with_what_it_finished() {
     assert!(!out.join("table.csv").exists());
     // With one thread the paths run one after the other: the kill came during a path,
     // with at least one finished (kept whole: written under a temporary name, renamed).
-    let kept = std::fs::read_dir(&store)
-        .unwrap()
-        .flatten()
-        .filter(|e| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n.starts_with("path_") && n.ends_with(".bin")
-        })
-        .count();
+    let kept = kept_paths();
     assert!((1..3).contains(&kept), "{kept} of 3 paths kept at the kill");
 
     let (code, err) = finish(&mut grainlaw_table(&sweep, &out, &["--resume"]));

@@ -2,7 +2,9 @@
 
 use super::failure::{Failure, Kind, OrFail};
 use super::outdir::OutDir;
-use crate::studies::compare::{run_compare, write, CompareFile, RunError, OUTPUTS};
+use super::slurm::{SlurmArgs, SLURM};
+use crate::studies::compare::{run_compare, write, CompareFile, Plan, OUTPUTS};
+use crate::studies::plan::{Store, PLAN, TASKS};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -19,6 +21,12 @@ pub struct CompareArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Continue a compare that was interrupted or killed: the preparations and runs it
+    /// finished (kept in `--out`/tasks) are taken, not run again.
+    #[arg(long)]
+    pub resume: bool,
+    #[command(flatten)]
+    pub slurm: SlurmArgs,
 }
 
 /// Runs every variant over the seeds and writes the outputs.
@@ -44,8 +52,12 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
             );
         }
     }
-    // Claimed before the runs: a read-only or busy folder fails now, not after them.
-    let (_claim, removed) = OutDir::claim(&args.out, &OUTPUTS)?;
+    // Claimed before the runs: a read-only or busy folder fails now, not after them. A
+    // resumed compare keeps what the one it continues kept.
+    let mut earlier = OUTPUTS.to_vec();
+    earlier.extend([PLAN, TASKS, SLURM]);
+    let earlier: &[&str] = if args.resume { &[] } else { &earlier };
+    let (_claim, removed) = OutDir::claim(&args.out, earlier)?;
     if !removed.is_empty() {
         eprintln!(
             "note: removed {} file(s) of an earlier compare in {}",
@@ -53,22 +65,36 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
             args.out.display()
         );
     }
+    let plan = Plan::new(&file).file(&file, std::path::absolute(&dir).unwrap_or(dir));
+    if args.resume {
+        plan.check_kept(&args.out).map_err(Failure::bad_input)?;
+    }
+    plan.write(&args.out).or_fail(Kind::Io)?;
+    if args.slurm.slurm {
+        return super::slurm::submit(&plan, &args.out, &args.slurm);
+    }
+    let store = Store {
+        out: args.out.clone(),
+        resume: args.resume,
+    };
     let started = std::time::Instant::now();
-    let outcome = run_compare(&file, args.threads, args.quiet);
+    let outcome = run_compare(&file, args.threads, args.quiet, Some(&store));
     if crate::cli::run::stop_flag().load(std::sync::atomic::Ordering::Relaxed) {
         return Err(Failure::new(
             Kind::Interrupted,
             format!(
-                "interrupted (Ctrl-C or SIGTERM): nothing written to {}",
+                "interrupted (Ctrl-C or SIGTERM): no outputs written; the preparations and \
+                 runs finished are kept in {}; continue with: grainlaw compare {} --out {} \
+                 --resume",
+                args.out.join(TASKS).display(),
+                args.compare.display(),
                 args.out.display()
             ),
         ));
     }
-    let outcome = outcome.map_err(|e| match e {
-        RunError::Unprepared(m) => Failure::new(Kind::Unprepared, m),
-        RunError::Failed(m) => Failure::numerical(m),
-    })?;
+    let outcome = outcome?;
     write(&file, &outcome, &args.out).or_fail(Kind::Io)?;
+    crate::studies::plan::remove_kept(&args.out)?;
     let shared = file
         .variants
         .iter()

@@ -10,4 +10,6 @@ pub mod failure;
 pub mod fit;
 pub mod outdir;
 pub mod run;
+pub mod slurm;
 pub mod table;
+pub mod task;

@@ -71,7 +71,7 @@ impl Drop for OutDir {
 /// This process, as the lock records it: `pid host start`, `start` the process's start
 /// time in clock ticks since boot (`/proc/PID/stat`, field 22), so that a pid reused by
 /// another process after the run died is not taken for the run.
-fn owner() -> String {
+pub(crate) fn owner() -> String {
     let pid = std::process::id();
     let start = process(pid).map_or(String::new(), |(_, t)| t);
     format!("{pid} {} {start}", host())
@@ -99,7 +99,7 @@ fn process(pid: u32) -> Option<(char, String)> {
 /// record says (a record without a start time, of an older grainlaw, is taken on the
 /// pid alone). Only a process on this host can be checked; one elsewhere (a shared
 /// file system) counts as running.
-fn holder_alive(record: &str) -> bool {
+pub(crate) fn holder_alive(record: &str) -> bool {
     let mut parts = record.split_whitespace();
     let (Some(pid), host_of, start) = (parts.next(), parts.next().unwrap_or(""), parts.next())
     else {

@@ -1,19 +1,25 @@
-//! `grainlaw table SWEEP.toml --out DIR`.
+//! `grainlaw table SWEEP.toml --out DIR [--slurm …]`.
 
 use super::failure::{Failure, Kind, OrFail};
 use super::outdir::OutDir;
-use crate::studies::table::{run_sweep_in, write, SweepScene, SweepStore, STORE};
+use super::slurm::{SlurmArgs, SLURM};
+use crate::studies::plan::{Store, PLAN, TASKS};
+use crate::studies::table::{run_sweep_in, write, Plan, SweepScene};
 use std::path::PathBuf;
 
 /// What a sweep writes into `--out`: an earlier sweep's are removed when one starts
-/// (the store of finished states and paths with them).
-pub const OUTPUTS: [&str; 6] = [
-    STORE,
+/// (its plan, the tasks' results and the Slurm scripts with them).
+pub const OUTPUTS: [&str; 10] = [
+    PLAN,
+    TASKS,
+    SLURM,
     "table.csv",
     "paths",
     "table.nc",
     "params.json",
     "report.png",
+    "calibration",
+    "opensees",
 ];
 
 #[derive(clap::Args, Debug)]
@@ -30,12 +36,14 @@ pub struct TableArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Continue a sweep that was interrupted or killed: the states, probes and paths it
-    /// finished (kept in `--out`/checkpoints) are taken, not run again.
+    /// finished (kept in `--out`/tasks) are taken, not run again.
     #[arg(long)]
     pub resume: bool,
+    #[command(flatten)]
+    pub slurm: SlurmArgs,
 }
 
-/// Runs the sweep and writes the outputs.
+/// Runs the sweep and writes the outputs (or, with `--slurm`, submits it).
 pub fn run(args: &TableArgs) -> Result<(), Failure> {
     let text = std::fs::read_to_string(&args.sweep)
         .map_err(|e| Failure::bad_input(format!("{}: {e}", args.sweep.display())))?;
@@ -52,9 +60,19 @@ pub fn run(args: &TableArgs) -> Result<(), Failure> {
             args.out.display()
         );
     }
+    let plan = Plan::new(&sweep).file(&sweep);
+    if args.resume {
+        // The tasks kept belong to the plan written with them: a sweep changed since
+        // is refused here rather than by the first result it cannot take.
+        plan.check_kept(&args.out).map_err(Failure::bad_input)?;
+    }
+    plan.write(&args.out).or_fail(Kind::Io)?;
+    if args.slurm.slurm {
+        return super::slurm::submit(&plan, &args.out, &args.slurm);
+    }
     let started = std::time::Instant::now();
-    let store = SweepStore {
-        dir: args.out.join(STORE),
+    let store = Store {
+        out: args.out.clone(),
         resume: args.resume,
     };
     let results = run_sweep_in(&sweep, args.threads, args.quiet, Some(&store));
@@ -65,7 +83,7 @@ pub fn run(args: &TableArgs) -> Result<(), Failure> {
                 "interrupted (Ctrl-C or SIGTERM): no table written; the states, probes and \
                  paths finished are kept in {}; continue with: grainlaw table {} --out {} \
                  --resume",
-                store.dir.display(),
+                args.out.join(TASKS).display(),
                 args.sweep.display(),
                 args.out.display()
             ),
@@ -73,9 +91,7 @@ pub fn run(args: &TableArgs) -> Result<(), Failure> {
     }
     let results = results?;
     write(&sweep, &results, &args.out).or_fail(Kind::Io)?;
-    // Written: nothing is left to resume.
-    std::fs::remove_dir_all(&store.dir)
-        .map_err(|e| Failure::io(format!("{}: {e}", store.dir.display())))?;
+    crate::studies::plan::remove_kept(&args.out)?;
     println!(
         "grainlaw table: {} states, {} paths each, {:.1} s → {}",
         results.len(),

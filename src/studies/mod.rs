@@ -4,4 +4,5 @@
 
 pub mod accuracy;
 pub mod compare;
+pub mod plan;
 pub mod table;

@@ -28,7 +28,7 @@ mod runner;
 mod stats;
 
 pub use file::{CompareFile, Preparation, Variant, MAX_SEEDS};
-pub use runner::{run_compare, task_count, Outcome, Run, RunError};
+pub use runner::{run_compare, run_task, task_count, Outcome, Plan, Run};
 pub use stats::{
     analyse, mean_sem, run_summary, second_order_density, series, summary, Analysis, Quantity,
     Stat, VariantPath, GRID,

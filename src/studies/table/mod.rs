@@ -17,13 +17,15 @@ mod calibration;
 mod columns;
 mod netcdf;
 mod opensees;
+mod plan;
 mod report;
 mod runner;
 mod sweep;
 
 pub use analysis::{analyse, curves, Analysis, Curves, PathSummary};
 pub(crate) use netcdf::interpolate;
-pub use runner::{run_sweep, run_sweep_in, StateResult, SweepStore, STORE};
+pub use plan::Plan;
+pub use runner::{run_sweep, run_sweep_in, run_task, StateResult};
 pub use sweep::{path_name, StateSpec, Sweep, SweepScene};
 
 use crate::outputs::{atomically, series, Table};
