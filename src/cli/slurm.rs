@@ -43,7 +43,7 @@ const JOBS: &str = "jobs.json";
 /// One submission of a sweep (the first, then one per `--resume`).
 #[derive(Serialize, Deserialize, Debug, Default)]
 struct Submission {
-    /// The job ids: of the chains' array, the runs' array, the merge job.
+    /// The job ids: of the preparations' array, the runs' array, the merge job.
     prepare: Option<String>,
     runs: Option<String>,
     merge: Option<String>,
@@ -150,8 +150,16 @@ pub fn submit(plan: &PlanFile, out: &Path, args: &SlurmArgs) -> Result<(), Failu
             .map(|t| t.index)
             .collect()
     };
-    let (chains, runs) = (indices(true, true), indices(false, true));
-    let (all_chains, all_runs) = (indices(true, false), indices(false, false));
+    let (preps, runs) = (indices(true, true), indices(false, true));
+    if preps.is_empty() && runs.is_empty() && out.join(plan.study.main_output()).exists() {
+        println!(
+            "--slurm: all {} tasks have finished and the outputs are written: nothing to \
+             submit",
+            plan.tasks.len()
+        );
+        return Ok(());
+    }
+    let (all_preps, all_runs) = (indices(true, false), indices(false, false));
     let write = |name: &str, text: String| -> Result<PathBuf, Failure> {
         let f = dir.join(name);
         crate::outputs::atomically(&f, |tmp| {
@@ -166,7 +174,7 @@ pub fn submit(plan: &PlanFile, out: &Path, args: &SlurmArgs) -> Result<(), Failu
         args.script(
             &out,
             "prepare",
-            Some(&array_list(&all_chains)),
+            Some(&array_list(&all_preps)),
             "\"$SLURM_ARRAY_TASK_ID\"",
         ),
     )?;
@@ -182,11 +190,11 @@ pub fn submit(plan: &PlanFile, out: &Path, args: &SlurmArgs) -> Result<(), Failu
     let merge = write("merge.sbatch", args.script(&out, "merge", None, "merge"))?;
 
     let mut calls: Vec<Call> = Vec::new();
-    if !chains.is_empty() {
+    if !preps.is_empty() {
         calls.push(Call {
             name: "prepare",
             script: prepare,
-            options: vec![format!("--array={}", array_list(&chains))],
+            options: vec![format!("--array={}", array_list(&preps))],
             after: vec![],
         });
     }
@@ -207,13 +215,13 @@ pub fn submit(plan: &PlanFile, out: &Path, args: &SlurmArgs) -> Result<(), Failu
         options: vec!["--kill-on-invalid-dep=yes".to_string()],
         after: (0..calls.len()).collect(),
     });
-    let tasks: Vec<usize> = chains.iter().chain(&runs).copied().collect();
+    let tasks: Vec<usize> = preps.iter().chain(&runs).copied().collect();
     println!(
         "--slurm: {} of {} tasks to run ({} preparations, {} runs from them), then the \
          merge; plan in {}",
         tasks.len(),
         plan.tasks.len(),
-        chains.len(),
+        preps.len(),
         runs.len(),
         out.join(PLAN).display()
     );

@@ -284,3 +284,11 @@ pub fn remove_kept(out: &Path) -> Result<(), Failure> {
     }
     Ok(())
 }
+
+/// The thread pool a study's tasks run on (`threads` 0: all cores).
+pub fn pool(threads: usize) -> Result<rayon::ThreadPool, Failure> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Failure::io(e.to_string()))
+}

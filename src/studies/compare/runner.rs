@@ -11,7 +11,7 @@ use super::stats::{normal_histogram, HISTOGRAM_BINS};
 use crate::cli::failure::{Failure, Kind};
 use crate::driver::checkpoint;
 use crate::driver::experiment::{Experiment, Row};
-use crate::studies::plan::{folder, PlanFile, Store, Study, Task, Work};
+use crate::studies::plan::{folder, pool, PlanFile, Store, Study, Task, Work};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -362,13 +362,6 @@ impl Runner<'_> {
             _ => unreachable!("a compare plan has preparations and runs"),
         }
     }
-}
-
-fn pool(threads: usize) -> Result<rayon::ThreadPool, Failure> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Failure::io(e.to_string()))
 }
 
 fn runner<'a>(file: &'a CompareFile, bar: &'a ProgressBar, store: Option<&'a Store>) -> Runner<'a> {

@@ -15,7 +15,7 @@ use crate::cli::failure::{Failure, Kind};
 use crate::driver::checkpoint;
 use crate::driver::experiment::{Experiment, Row, StageReport};
 use crate::driver::probe::{probe, Tangent};
-use crate::studies::plan::{Store, Task, Work, TASKS};
+use crate::studies::plan::{pool, Store, Task, Work, TASKS};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -305,13 +305,6 @@ pub fn run_sweep(
     quiet: bool,
 ) -> Result<Vec<StateResult>, String> {
     run_sweep_in(sweep, threads, quiet, None).map_err(|f| f.message)
-}
-
-fn pool(threads: usize) -> Result<rayon::ThreadPool, Failure> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Failure::io(e.to_string()))
 }
 
 fn runner<'a>(
