@@ -325,29 +325,27 @@ pub fn calibrate(
         ));
     }
     // The strength envelope q = M (p + a) of the last fifth of every path: the
-    // attraction a (cohesion c = a tan φ) from all pressures at once.
-    let (mut ps, mut qs) = (Vec::new(), Vec::new());
+    // attraction a (cohesion c = a tan φ) from all pressures at once. Fitted as
+    // q/p = M + M a (1/p), in the stress ratio as LM fits the curves: in q the highest
+    // pressure would outweigh the others by its p, and a sweep over a decade of p whose
+    // residual q/p grows with p (linear springs: 1.03 at p = 60, 1.30 at 960) put the
+    // apex −a at three quarters of the lowest state's p.
+    let (mut inv_p, mut ratio) = (Vec::new(), Vec::new());
     for path in fitted {
         let n = path.len();
-        ps.extend_from_slice(&path.p[4 * n / 5..]);
-        qs.extend_from_slice(&path.q[4 * n / 5..]);
+        for i in 4 * n / 5..n {
+            inv_p.push(1.0 / path.p[i]);
+            ratio.push(path.q[i] / path.p[i]);
+        }
     }
-    let envelope = if fitted.len() > 1 {
-        fit(Model::Linear, &ps, &qs, None).map_err(|e| format!("envelope: {e}"))?
+    let (m_env, b_env, b_err) = if fitted.len() > 1 {
+        let f = fit(Model::Linear, &inv_p, &ratio, None).map_err(|e| format!("envelope: {e}"))?;
+        (f.params[0], f.params[1], f.uncertainty[1])
     } else {
         // One pressure cannot separate friction from cohesion: no attraction.
-        crate::analysis::fit::Fit {
-            model: Model::Linear,
-            names: Model::Linear.names().to_vec(),
-            params: vec![0.0, qs.iter().sum::<f64>() / ps.iter().sum::<f64>()],
-            uncertainty: vec![0.0, 0.0],
-            rms_residual: f64::NAN,
-            points: ps.len(),
-            iterations: 0,
-            x_range: (0.0, 0.0),
-        }
+        (ratio.iter().sum::<f64>() / ratio.len() as f64, 0.0, 0.0)
     };
-    let a = envelope.params[0] / envelope.params[1];
+    let a = b_env / m_env;
     // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
     // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
     // shear strain, r_s ≥ 0) kept.
@@ -496,7 +494,7 @@ pub fn calibrate(
     parameters.extend([par(
         "a",
         a,
-        Some(envelope.uncertainty[0] / envelope.params[1]),
+        Some(b_err / m_env),
         "stress",
         "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
     )]);
