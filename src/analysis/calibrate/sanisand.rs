@@ -48,7 +48,7 @@
 //! starts from DM04's Toyoura values. The notes say which.
 
 use super::{path_error, simulate, ElementPath, Material, Parameter, Quality, Test};
-use crate::analysis::least_squares::{least_squares, linear, LeastSquares};
+use crate::analysis::least_squares::{least_squares, linear, minimise, LeastSquares, Stopping};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -73,6 +73,9 @@ const INTERNAL: usize = 8;
 /// "memory" of the last reversal); the response there is elastic with α following the
 /// stress, and the clamp (OpenSees uses the same 1e-10) keeps it finite.
 const SMALL: f64 = 1e-10;
+
+/// Below this n_b or n_d is its bound 0: it changes M^b or M^d by less than 1e-6 ψ.
+const BOUND: f64 = 1e-6;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sanisand {
@@ -811,7 +814,63 @@ pub fn calibrate(
     })?;
     law = fitted_law;
     notes.extend(failures);
-    if free == joint {
+    let refined = free == joint;
+    // n_b and n_d have the bound 0 (DM04: ≥ 0), beyond which the residuals are
+    // infinite: LM creeps up to that wall when the curves ask for less (n_d → 0 when no
+    // phase transformation precedes the dilation) and stops within round-off of it,
+    // where the central differences of the covariance step across the wall and every
+    // standard error is lost. Such a parameter is the bound: fixed at 0, said, and the
+    // covariance taken over the others at the same optimum.
+    let mut free = free;
+    let bounded: Vec<Free> = free
+        .iter()
+        .copied()
+        .filter(|&w| matches!(w, Free::Nb | Free::Nd) && get(&law, w) < BOUND)
+        .collect();
+    let ls = if bounded.is_empty() {
+        ls
+    } else {
+        for &w in &bounded {
+            notes.push(format!(
+                "{} = 0: LM ended on its bound (≥ 0; {:.1e} there), fixed at it",
+                if w == Free::Nb { "n_b" } else { "n_d" },
+                get(&law, w)
+            ));
+            set(&mut law, w, 0.0);
+        }
+        free.retain(|w| !bounded.contains(w));
+        let lead = 1 + two as usize;
+        let base = law;
+        let unpack = |v: &[f64]| -> Sanisand {
+            let mut l = base;
+            (l.h0, l.c_h) = hardening(v, two);
+            for (k, &w) in free.iter().enumerate() {
+                set(&mut l, w, v[k + lead]);
+            }
+            l
+        };
+        let mut at = ls.params[..lead].to_vec();
+        at.extend(free.iter().map(|&w| get(&law, w)));
+        let mut fixed = minimise(
+            "SANISAND hardening",
+            &|v| residuals(&unpack(v), triaxial),
+            at,
+            Stopping {
+                max_iterations: 0,
+                ..Stopping::PATHS
+            },
+        )?
+        .statistics("SANISAND hardening")?;
+        fixed.iterations = ls.iterations;
+        fixed
+    };
+    if bounded.contains(&Free::Nb) {
+        nb_err = None;
+    }
+    if bounded.contains(&Free::Nd) {
+        nd_err = None;
+    }
+    if refined {
         notes.push(format!(
             "e0, n_b, A0, n_d refined by LM with h0{} from the route's readings e0 = {:.5}, \
              n_b = {:.4}, A0 = {:.4}, n_d = {:.4}",

@@ -302,3 +302,66 @@ fn sanisand_recovers_its_own_parameters() {
     );
     assert!(c.quality.rms_residual < 1e-2, "{}", c.quality.rms_residual);
 }
+
+/// SANISAND with a parameter on its bound (the main job's case: its dense DEM paths
+/// dilate from their first rows, and LM drives n_d to 0): paths of the recovery test
+/// above generated with n_d = −1 (M^d above M on the dense side, outside DM04's range
+/// n_d ≥ 0), so that the optimum lies beyond the range; LM, holding n_d ≥ 0, ends with
+/// n_b on its bound (8e-13 measured). LM creeps up to such a wall, beyond which the
+/// residuals are infinite, and the central differences of the covariance would step
+/// across it and lose every standard error (null, "singular"). The parameter on its
+/// bound comes back as 0, said in the notes, without a standard error; the other LM
+/// parameters (e0, h0, and of n_b, A0, n_d those not on a bound) with finite ones.
+#[test]
+fn sanisand_on_its_bound_keeps_the_standard_errors() {
+    let truth = sanisand::Sanisand {
+        g0: 125.0,
+        nu: 0.05,
+        m_c: 1.25,
+        c: 0.712,
+        lambda_c: 0.019,
+        e_c0: 0.934,
+        xi: 0.7,
+        p_at: 200.0,
+        m: sanisand::M_YIELD,
+        h0: 7.05,
+        c_h: 0.968,
+        n_b: 1.1,
+        a0: 0.704,
+        n_d: -1.0,
+    };
+    let mut paths = vec![];
+    for (e0, loose) in [(0.75, false), (0.95, true)] {
+        for p in [100.0, 400.0] {
+            let mut path = synthetic(truth.point(e0, p, 0.0), Test::Triaxial, 0.4, 0.0, 200, e0);
+            path.loose = loose;
+            paths.push(path);
+        }
+    }
+    let refs: Vec<&ElementPath> = paths.iter().collect();
+    let c = sanisand::calibrate(&refs, &[]).unwrap();
+    let find = |s: &str| c.parameters.iter().find(|p| p.symbol == s).unwrap();
+    let bounded: Vec<&str> = ["nb", "nd"]
+        .into_iter()
+        .filter(|s| {
+            let name = if *s == "nb" { "n_b" } else { "n_d" };
+            c.notes
+                .iter()
+                .any(|n| n.starts_with(&format!("{name} = 0: LM ended on its bound")))
+        })
+        .collect();
+    assert!(!bounded.is_empty(), "{:?}", c.notes);
+    for s in ["e0", "h0", "nb", "A0", "nd"] {
+        let p = find(s);
+        if bounded.contains(&s) {
+            assert!(p.value == 0.0 && p.uncertainty.is_none(), "{p:?}");
+        } else {
+            assert!(p.uncertainty.is_some_and(f64::is_finite), "{p:?}");
+        }
+    }
+    assert!(
+        !c.notes.iter().any(|n| n.contains("covariance is singular")),
+        "{:?}",
+        c.notes
+    );
+}
