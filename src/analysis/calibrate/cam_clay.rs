@@ -180,7 +180,9 @@ pub struct Calibrated {
     /// None when the law does not apply (the reason in `note`).
     pub quality: Option<Quality>,
     pub note: Option<String>,
+    /// Mean stress and volume fraction covered by the paths it was calibrated on.
     pub p_range: (f64, f64),
+    pub phi_range: (f64, f64),
     #[serde(skip)]
     pub law: Option<CamClay>,
 }
@@ -266,13 +268,17 @@ pub fn calibrate(
         par("N", n, None, "1", "e on the NCL at p = 1 stress unit"),
         par("nu", nu, None, "1", "Poisson's ratio (probes)"),
     ];
-    let p_range = triaxial
-        .iter()
-        .chain(isotropic)
-        .flat_map(|p| p.p.iter().copied())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
+    let range = |f: &dyn Fn(&ElementPath) -> Vec<f64>| {
+        triaxial
+            .iter()
+            .chain(isotropic)
+            .flat_map(|p| f(p))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let p_range = range(&|p| p.p.clone());
+    let phi_range = range(&|p| p.e.iter().map(|e| 1.0 / (1.0 + e)).collect());
     if lambda <= 1.05 * kappa {
         return Ok(Calibrated {
             model: "modified_cam_clay",
@@ -286,6 +292,7 @@ pub fn calibrate(
                  Cam-Clay's hardening modulus (λ − κ) is not positive)"
             )),
             p_range,
+            phi_range,
             law: None,
         });
     }
@@ -355,6 +362,7 @@ pub fn calibrate(
         }),
         note: None,
         p_range,
+        phi_range,
         law: Some(law),
     })
 }

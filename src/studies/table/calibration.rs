@@ -10,6 +10,7 @@ use crate::analysis::calibrate::{
 use crate::driver::experiment::Row;
 use crate::outputs::Table;
 use crate::scene::{Direction, Path as LoadPath, Stage};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 
@@ -95,7 +96,6 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             }
         }
     }
-    let mut out = Calibration::default();
     let of = |loose: bool, kind: LoadPath| -> Vec<&ElementPath> {
         paths
             .iter()
@@ -103,59 +103,80 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             .map(|(p, _, _)| p)
             .collect()
     };
-    for (loose, name) in [(false, "dense"), (true, "loose")] {
+    // The three laws (and Drucker–Prager's two classes) are fitted independently, each
+    // by LM over whole paths (seconds to tens of seconds): on the pool side by side,
+    // their results kept in this order.
+    let drucker_prager = || -> Vec<Result<drucker_prager::Calibrated, String>> {
+        [(false, "dense"), (true, "loose")]
+            .par_iter()
+            .filter_map(|&(loose, name)| {
+                let triaxial = of(loose, LoadPath::Triaxial);
+                (!triaxial.is_empty()).then(|| {
+                    drucker_prager::calibrate(name, &triaxial, &of(loose, LoadPath::Oedometric))
+                })
+            })
+            .collect()
+    };
+    // Cam-Clay describes the loose side of the critical state; calibrated on the loose
+    // states when the sweep has them, predicting the others.
+    let cam_clay = || -> Option<Result<cam_clay::Calibrated, String>> {
+        let loose = paths.iter().any(|(p, _, _)| p.loose);
+        let isotropic = of(loose, LoadPath::Isotropic);
+        let top = paths
+            .iter()
+            .filter(|(p, _, _)| p.loose == loose)
+            .filter_map(|(_, _, pressure)| *pressure)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let nc: Vec<&ElementPath> = paths
+            .iter()
+            .filter(|(p, k, pr)| p.loose == loose && *k == LoadPath::Isotropic && *pr == Some(top))
+            .map(|(p, _, _)| p)
+            .collect();
         let triaxial = of(loose, LoadPath::Triaxial);
-        if triaxial.is_empty() {
-            continue;
+        let mut predicted = of(!loose, LoadPath::Triaxial);
+        predicted.extend(of(loose, LoadPath::Oedometric));
+        let nus: Vec<f64> = triaxial
+            .iter()
+            .filter_map(|p| p.elastic.map(|(k, g)| young_poisson(k, g).1))
+            .collect();
+        if isotropic.is_empty() || triaxial.is_empty() || nus.is_empty() {
+            return None;
         }
-        match drucker_prager::calibrate(name, &triaxial, &of(loose, LoadPath::Oedometric)) {
+        let nu = nus.iter().sum::<f64>() / nus.len() as f64;
+        let class = if loose { "loose" } else { "dense" };
+        Some(cam_clay::calibrate(
+            class, &isotropic, &nc, &triaxial, &predicted, nu,
+        ))
+    };
+    // SANISAND describes loose and dense states with one set: all triaxial paths.
+    let sanisand = || -> Option<Result<sanisand::Calibrated, String>> {
+        let all = |kind: LoadPath| -> Vec<&ElementPath> {
+            paths
+                .iter()
+                .filter(|(_, k, _)| *k == kind)
+                .map(|(p, _, _)| p)
+                .collect()
+        };
+        let triaxial = all(LoadPath::Triaxial);
+        (!triaxial.is_empty()).then(|| sanisand::calibrate(&triaxial, &all(LoadPath::Oedometric)))
+    };
+    let (dp, (mcc, san)) = rayon::join(drucker_prager, || rayon::join(cam_clay, sanisand));
+    let mut out = Calibration::default();
+    for c in dp {
+        match c {
             Ok(c) => out.drucker_prager.push(c),
             Err(e) => out.errors.push(e),
         }
     }
-    // Cam-Clay describes the loose side of the critical state; calibrated on the loose
-    // states when the sweep has them, predicting the others.
-    let loose = paths.iter().any(|(p, _, _)| p.loose);
-    let isotropic = of(loose, LoadPath::Isotropic);
-    let top = paths
-        .iter()
-        .filter(|(p, _, _)| p.loose == loose)
-        .filter_map(|(_, _, pressure)| *pressure)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let nc: Vec<&ElementPath> = paths
-        .iter()
-        .filter(|(p, k, pr)| p.loose == loose && *k == LoadPath::Isotropic && *pr == Some(top))
-        .map(|(p, _, _)| p)
-        .collect();
-    let triaxial = of(loose, LoadPath::Triaxial);
-    let mut predicted = of(!loose, LoadPath::Triaxial);
-    predicted.extend(of(loose, LoadPath::Oedometric));
-    let nus: Vec<f64> = triaxial
-        .iter()
-        .filter_map(|p| p.elastic.map(|(k, g)| young_poisson(k, g).1))
-        .collect();
-    if !isotropic.is_empty() && !triaxial.is_empty() && !nus.is_empty() {
-        let nu = nus.iter().sum::<f64>() / nus.len() as f64;
-        let class = if loose { "loose" } else { "dense" };
-        match cam_clay::calibrate(class, &isotropic, &nc, &triaxial, &predicted, nu) {
-            Ok(c) => out.modified_cam_clay = Some(c),
-            Err(e) => out.errors.push(e),
-        }
+    match mcc {
+        Some(Ok(c)) => out.modified_cam_clay = Some(c),
+        Some(Err(e)) => out.errors.push(e),
+        None => {}
     }
-    // SANISAND describes loose and dense states with one set: all triaxial paths.
-    let all = |kind: LoadPath| -> Vec<&ElementPath> {
-        paths
-            .iter()
-            .filter(|(_, k, _)| *k == kind)
-            .map(|(p, _, _)| p)
-            .collect()
-    };
-    let triaxial = all(LoadPath::Triaxial);
-    if !triaxial.is_empty() {
-        match sanisand::calibrate(&triaxial, &all(LoadPath::Oedometric)) {
-            Ok(c) => out.sanisand = Some(c),
-            Err(e) => out.errors.push(e),
-        }
+    match san {
+        Some(Ok(c)) => out.sanisand = Some(c),
+        Some(Err(e)) => out.errors.push(e),
+        None => {}
     }
     for (path, _, _) in paths {
         let mut preds = Vec::new();
