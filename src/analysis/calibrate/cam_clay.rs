@@ -319,16 +319,31 @@ pub fn calibrate(
         vec![m0],
     )?;
     let law = with_m(ls.params[0]);
-    parameters.insert(
-        2,
-        par(
-            "M",
-            law.m,
-            Some(ls.uncertainty[0]),
-            "1",
-            "critical stress ratio q/p",
-        ),
-    );
+    // A path the law follows at M but not at M ± 1e-6 M (an overconsolidated state's
+    // dry-side yield, where the explicit plastic step turns elastic when its multiplier
+    // changes sign and the triaxial control's secant finds no σ_r) makes the Jacobian
+    // infinite: the covariance is then not a standard error (it came out as 0), and M's
+    // is null, said in `note`.
+    let m_err = Some(ls.uncertainty[0]).filter(|u| u.is_finite() && *u > 0.0);
+    let note = m_err.is_none().then(|| {
+        let follows =
+            |p: &ElementPath, m: f64| simulate(with_m(m).point(p.e[0], p.p[0], p.q[0]), p).is_ok();
+        let lost: Vec<&str> = triaxial
+            .iter()
+            .filter(|p| !follows(p, law.m * (1.0 - 1e-6)) || !follows(p, law.m * (1.0 + 1e-6)))
+            .map(|p| p.label.as_str())
+            .collect();
+        if lost.is_empty() {
+            "M's standard error is null: the LM covariance is singular".to_string()
+        } else {
+            format!(
+                "M's standard error is null: the law follows {} at M but not at \
+                 M ± 1e-6 M, so the LM covariance is not finite",
+                lost.join(", ")
+            )
+        }
+    });
+    parameters.insert(2, par("M", law.m, m_err, "1", "critical stress ratio q/p"));
     let run = |paths: &[&ElementPath]| -> Result<Vec<_>, String> {
         paths
             .iter()
@@ -360,7 +375,7 @@ pub fn calibrate(
             fitted,
             predicted,
         }),
-        note: None,
+        note,
         p_range,
         phi_range,
         law: Some(law),
