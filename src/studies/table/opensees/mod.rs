@@ -24,9 +24,37 @@
 //! calibrated laws to 1–2 % (VALIDATION.md). TanType 0 (elastic tangent) with
 //! Krylov–Newton: the continuum tangent (1) with Newton did not converge past the first
 //! steps.
+//!
+//! OpenSees' `BoundingCamClay` (McGann, Petek & Arduino, after Borja, Lin & Montáns
+//! 2001; read in its source BoundingCamClay.cpp, unchanged from 2016 to 3.7.1) bounds
+//! a loading surface by a Modified Cam-Clay ellipse through the origin, tension
+//! positive: f = (2/3) q² + C² (p − α)² − r², so its q/p axis ratio is √(3/2) C and
+//! C = M √(2/3). The bounding surface hardens as R = R_n/(1 + Δε_v^p/(λ̃ − κ̃)) (λ̃, κ̃
+//! volumetric-strain compressibilities, the backward-Euler form of Cam-Clay's
+//! dp_c/p_c = dε_v^p/(λ̃ − κ̃)); elasticity is p = p_o exp((ε_v0 − ε_v^e)/κ̃) with
+//! κ̃ = p/bulkMod at the end of the elastic stage, and q = 3 μ ε_q^e with alpha = 0. At
+//! that stage switch it takes the loading surface's radius r0 from the circle through
+//! the stress, r0 = (p² + (2/3) q²)/(2p), and R = OCR r0; inside the bounding surface it
+//! is plastic with the extra hardening h κ^m, κ = R/r − 1. Modified Cam-Clay (grainlaw's
+//! `calibrate::cam_clay`) per state (e0, p0, q0, its p_c): C as above, bulkMod =
+//! (1 + e0) p0/κ, lambda = λ/(1 + e0), mu_o = G at p0 from ν, alpha = 0, OCR =
+//! C p_c/(2 r0) (the bounding surface's apex 2R/C is p_c), h = 10 p0, m = 1. What
+//! differs: G is constant (Cam-Clay's grows with p; alpha > 0 would make it grow but
+//! couples p to ε_q^e, p = p̄ (1 + η̄²/(6 α κ̃)): +15 % in p at q/p = 0.69, ν = 0.27),
+//! 1 + e is fixed at 1 + e0, and the elastic range inside p_c is bounding-surface
+//! plasticity: the loading surface passes through the stress, so an overconsolidated
+//! state deforms plastically from the start, the less the larger h (h = 50 p0 did not
+//! converge at the yield of a normally consolidated state, 10 p0 converged on every
+//! state tried), and, the top of its loading surface being at q/p = M, cannot rise past
+//! M on the dry side unless R/r > 10 (OpenSees then holds r = 0.1 R: elastic).
+//! `triaxial.py` therefore holds BoundingCamClay to grainlaw's Cam-Clay only on the
+//! normally consolidated states (p_c within 5 % of the yield stress through the state)
+//! and reports the others.
 
 use super::calibration::Calibration;
+use crate::analysis::calibrate::cam_clay::{self, CamClay};
 use crate::analysis::calibrate::sanisand::{self, Sanisand};
+use crate::analysis::calibrate::{ElementPath, Test};
 use crate::outputs::atomically;
 use serde::Serialize;
 use std::path::Path;
@@ -50,6 +78,15 @@ struct Material {
     /// SANISAND: the state's void ratio, set after the elastic confinement.
     #[serde(skip_serializing_if = "Option::is_none")]
     e_init: Option<f64>,
+    /// Modified Cam-Clay: the state's deviatoric stress (the confinement is the DEM's
+    /// initial stress, not isotropic), p_c over the yield stress through it, and
+    /// whether BoundingCamClay is Cam-Clay there (normally consolidated).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    q0: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    overconsolidation: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    normally_consolidated: Option<bool>,
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
@@ -147,6 +184,9 @@ fn write_sanisand(
             eta_cs: law.m_c,
             material,
             e_init: Some(st.e),
+            q0: None,
+            overconsolidation: None,
+            normally_consolidated: None,
         });
     }
     py.push_str("}\n");
@@ -154,8 +194,116 @@ fn write_sanisand(
     write(&dir.join("sanisand.py"), &py)
 }
 
+/// BoundingCamClay's extra hardening inside the bounding surface, h/p0 (with m = 1).
+const CAM_CLAY_H: f64 = 10.0;
+
+/// A state counts as normally consolidated when its p_c is within this factor of the
+/// yield stress through it.
+const NORMALLY_CONSOLIDATED: f64 = 1.05;
+
+/// The `nDMaterial BoundingCamClay` arguments after the tag (massDensity C bulkMod OCR
+/// mu_o alpha lambda h m) for a state (e0, p0, q0), and its p_c over the yield stress
+/// through it.
+fn bounding_cam_clay(law: &CamClay, e0: f64, p0: f64, q0: f64) -> (Vec<f64>, f64) {
+    let pc = law.point(e0, p0, q0).pc;
+    let c = law.m * (2.0f64 / 3.0).sqrt();
+    let bulk = (1.0 + e0) * p0 / law.kappa;
+    let shear = 3.0 * bulk * (1.0 - 2.0 * law.nu) / (2.0 * (1.0 + law.nu));
+    let r0 = (p0 * p0 + 2.0 * q0 * q0 / 3.0) / (2.0 * p0);
+    let through = p0 + q0 * q0 / (law.m * law.m * p0);
+    (
+        vec![
+            0.0,
+            c,
+            bulk,
+            c * pc / (2.0 * r0),
+            shear,
+            0.0,
+            law.lambda / (1.0 + e0),
+            CAM_CLAY_H * p0,
+            1.0,
+        ],
+        pc / through,
+    )
+}
+
+fn write_cam_clay(
+    law: &CamClay,
+    set: &cam_clay::Calibrated,
+    states: &[&ElementPath],
+    dir: &Path,
+    units: &str,
+    materials: &mut Vec<Material>,
+) -> Result<(), String> {
+    let header = format!(
+        "# Modified Cam-Clay (Roscoe & Burland 1968), calibrated by grainlaw on the {} states\n\
+         # (λ = {:.6}, κ = {:.6}, M = {:.6}, N = {:.6}, ν = {:.4}), as OpenSees' bounding-surface\n\
+         # BoundingCamClay (Borja, Lin & Montáns 2001), one material per state; stresses in\n\
+         # {units}, tension positive. C = M √(2/3), bulkMod = (1 + e0) p0/κ, lambda = λ/(1 + e0),\n\
+         # mu_o = G(p0) from ν (constant: alpha = 0), OCR = C p_c/(2 r0) with r0 = (p0² + (2/3) q0²)/(2 p0)\n\
+         # (the bounding surface is Cam-Clay's yield surface), h = {CAM_CLAY_H} p0, m = 1. It is Cam-Clay on\n\
+         # a normally consolidated state; inside the bounding surface it is plastic from the\n\
+         # start and stops at q/p = M (no dry-side peak). Stages: setParameter -val 0 -ele $e\n\
+         # materialState before the confinement to (p0, q0), 1 after; the flag is one for every\n\
+         # BoundingCamClay and 1 at start, and a material point built while it is 1 (or, in\n\
+         # OpenSees 3.7.1, whose unset p_o holds a NaN) starts with NaN stresses: build it after\n\
+         # the flag is 0 and check its stress.\n",
+        set.states, law.lambda, law.kappa, law.m, law.n, law.nu
+    );
+    let mut tcl = format!(
+        "{header}# nDMaterial BoundingCamClay tag massDensity C bulkMod OCR mu_o alpha lambda h m\n"
+    );
+    let mut py = format!(
+        "{header}import openseespy.opensees as ops\n\n\n\
+         def define(tag, state):\n    \"\"\"The material of one state (its e0, p0, q0 and p_c).\"\"\"\n    \
+         ops.nDMaterial(\"BoundingCamClay\", tag, *ARGS[state])\n\n\nARGS = {{\n"
+    );
+    for (tag, path) in states.iter().enumerate() {
+        let (e0, p0, q0) = (path.e[0], path.p[0], path.q[0]);
+        let (args, over) = bounding_cam_clay(law, e0, p0, q0);
+        let a: Vec<String> = args.iter().map(|v| format!("{v:.9e}")).collect();
+        let comment = format!(
+            "p0 = {p0:.6}, q0 = {q0:.6}, e0 = {e0:.6}, p_c/p_y = {over:.4}{}",
+            if over <= NORMALLY_CONSOLIDATED {
+                ""
+            } else {
+                ": overconsolidated"
+            }
+        );
+        tcl.push_str(&format!(
+            "# {} ({comment})\nnDMaterial BoundingCamClay {} {}\n",
+            path.label,
+            tag + 1,
+            a.join(" ")
+        ));
+        let state = path.label.split_once('_').map_or("", |(_, s)| s);
+        py.push_str(&format!(
+            "    \"{state}\": [{}],  # {comment}\n",
+            a.join(", ")
+        ));
+        let mut material = vec![serde_json::json!("BoundingCamClay"), serde_json::json!(1)];
+        material.extend(args.into_iter().map(|v| serde_json::json!(v)));
+        materials.push(Material {
+            model: "modified_cam_clay".into(),
+            path: path.label.clone(),
+            p0,
+            eta_cs: law.m,
+            material,
+            e_init: None,
+            q0: Some(q0),
+            overconsolidation: Some(over),
+            normally_consolidated: Some(over <= NORMALLY_CONSOLIDATED),
+        });
+    }
+    py.push_str("}\n");
+    // A note of an earlier run into the same directory, when the law did not apply.
+    let _ = std::fs::remove_file(dir.join("modified_cam_clay.txt"));
+    write(&dir.join("modified_cam_clay.tcl"), &tcl)?;
+    write(&dir.join("modified_cam_clay.py"), &py)
+}
+
 pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), String> {
-    if c.drucker_prager.is_empty() && c.sanisand.is_none() {
+    if c.drucker_prager.is_empty() && c.sanisand.is_none() && c.modified_cam_clay.is_none() {
         return Ok(());
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -227,6 +375,9 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                     .cloned()
                     .unwrap_or_default(),
                     e_init: None,
+                    q0: None,
+                    overconsolidation: None,
+                    normally_consolidated: None,
                 });
             }
         }
@@ -238,19 +389,25 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
         write(&dir.join(format!("drucker_prager_{}.py", set.states)), &py)?;
     }
     if let Some(mcc) = &c.modified_cam_clay {
-        let text = match &mcc.note {
-            Some(note) => format!(
-                "# Modified Cam-Clay ({} states): no OpenSees BoundingCamClay written.\n# {note}\n",
-                mcc.states
-            ),
-            None => format!(
-                "# Modified Cam-Clay ({} states): see params.json calibration.modified_cam_clay;\n\
-                 # OpenSees' BoundingCamClay is a bounding-surface variant whose parameters do\n\
-                 # not map one to one: not written by this version.\n",
-                mcc.states
-            ),
-        };
-        write(&dir.join("modified_cam_clay.txt"), &text)?;
+        match (&mcc.law, &mcc.note) {
+            (Some(law), _) => {
+                let states: Vec<&ElementPath> = c
+                    .curves
+                    .iter()
+                    .map(|(path, _)| path)
+                    .filter(|path| path.test == Test::Triaxial)
+                    .collect();
+                write_cam_clay(law, mcc, &states, dir, units, &mut materials)?;
+            }
+            (None, note) => write(
+                &dir.join("modified_cam_clay.txt"),
+                &format!(
+                    "# Modified Cam-Clay ({} states): no OpenSees BoundingCamClay written.\n# {}\n",
+                    mcc.states,
+                    note.as_deref().unwrap_or("no law calibrated")
+                ),
+            )?,
+        }
     }
     if let Some(set) = &c.sanisand {
         write_sanisand(set, dir, units, &mut materials)?;
@@ -258,4 +415,84 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
     let json = serde_json::to_string_pretty(&materials).map_err(|e| e.to_string())?;
     write(&dir.join("materials.json"), &json)?;
     write(&dir.join("triaxial.py"), TRIAXIAL)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::calibrate::Material as _;
+
+    const LAW: CamClay = CamClay {
+        lambda: 0.1,
+        kappa: 0.02,
+        m: 1.0,
+        n: 1.5,
+        nu: 0.25,
+    };
+
+    /// States (e0, p0, q0): on the NCL (e = N − λ ln p), below it (overconsolidated),
+    /// and sheared.
+    fn states() -> [(f64, f64, f64); 3] {
+        let ncl = LAW.n - LAW.lambda * 100f64.ln();
+        [(ncl, 100.0, 0.0), (0.85, 100.0, 0.0), (0.9, 250.0, 40.0)]
+    }
+
+    /// BoundingCamClay.cpp's bounding function, ξ:M:ξ − R² with ξ = σ + (R/C) I and
+    /// M = II_co − (1/3 − C²/9) I⊗I, at the triaxial stress (p, q), tension positive.
+    fn bounding(c: f64, big_r: f64, p: f64, q: f64) -> f64 {
+        let (sa, sr) = (-(p + 2.0 * q / 3.0), -(p - q / 3.0));
+        let xi = [sr + big_r / c, sr + big_r / c, sa + big_r / c];
+        let trace: f64 = xi.iter().sum();
+        xi.iter().map(|x| x * x).sum::<f64>()
+            - (1.0 / 3.0 - c * c / 9.0) * trace * trace
+            - big_r * big_r
+    }
+
+    #[test]
+    fn bounding_surface_is_the_cam_clay_yield_surface() {
+        // Modified Cam-Clay's yield surface q² = M² p (p_c − p) (Roscoe & Burland 1968)
+        // must be OpenSees' bounding surface of the mapped C and OCR, R = OCR r0.
+        for (e0, p0, q0) in states() {
+            let (args, _) = bounding_cam_clay(&LAW, e0, p0, q0);
+            let (c, ocr) = (args[1], args[3]);
+            let r0 = (p0 * p0 + 2.0 * q0 * q0 / 3.0) / (2.0 * p0);
+            let big_r = ocr * r0;
+            let pc = LAW.point(e0, p0, q0).pc;
+            for s in [0.05, 0.3, 0.5, 0.8, 1.0] {
+                let p = s * pc;
+                let q = LAW.m * (p * (pc - p)).sqrt();
+                let f = bounding(c, big_r, p, q);
+                assert!(
+                    f.abs() < 1e-12 * big_r * big_r,
+                    "state {e0}, {p0}: f = {f:e} at p = {p}"
+                );
+            }
+            // and an inside point is inside.
+            assert!(bounding(c, big_r, 0.5 * pc, 0.5 * LAW.m * 0.5 * pc) < 0.0);
+        }
+    }
+
+    #[test]
+    fn moduli_and_hardening_are_cam_clay_s_at_the_state() {
+        // OpenSees takes κ̃ = p/bulkMod at the stage switch (p = p0), so K = p/κ̃, and
+        // hardens R by 1/(1 + Δε_v^p/(λ̃ − κ̃)): at the state these must be grainlaw's
+        // K = (1 + e) p/κ, G from ν and dp_c/p_c = (1 + e)/(λ − κ) dε_v^p.
+        for (e0, p0, q0) in states() {
+            let (args, over) = bounding_cam_clay(&LAW, e0, p0, q0);
+            let point = LAW.point(e0, p0, q0);
+            let (k, g) = point.elastic();
+            let kappa_tilde = p0 / args[2];
+            assert!((p0 / kappa_tilde - k).abs() < 1e-12 * k);
+            assert!((args[4] - g).abs() < 1e-12 * g);
+            let theta = 1.0 / (args[6] - kappa_tilde);
+            let cam_clay = (1.0 + e0) / (LAW.lambda - LAW.kappa);
+            assert!((theta - cam_clay).abs() < 1e-9 * cam_clay);
+            let through = p0 + q0 * q0 / (LAW.m * LAW.m * p0);
+            assert!((over - point.pc / through).abs() < 1e-12 * over);
+        }
+        // The NCL state is normally consolidated, the one below it is not.
+        let [ncl, below, _] = states();
+        assert!(bounding_cam_clay(&LAW, ncl.0, ncl.1, ncl.2).1 <= NORMALLY_CONSOLIDATED);
+        assert!(bounding_cam_clay(&LAW, below.0, below.1, below.2).1 > 2.0);
+    }
 }

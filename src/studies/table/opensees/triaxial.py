@@ -1,6 +1,7 @@
 """One-element drained triaxial test in OpenSeesPy, replaying the DEM paths.
 
     python opensees/triaxial.py [--tolerance 0.05] [--md-tolerance 0.10]
+                                [--cc-tolerance 0.05] [--cc-end-tolerance 0.10]
 
 Written by `grainlaw table` into OUT/opensees/ beside `materials.json` (the OpenSees
 material of each calibrated law, per state) and read with the DEM curves of
@@ -29,6 +30,21 @@ The checks that fail (exit status 1):
   state is confined in the elastic stage, its void ratio set to the state's (OpenSees
   counts the confinement strain in e), then the plastic stage is switched on. One
   integration point (SSPbrick: the block is homogeneous).
+- BoundingCamClay (Modified Cam-Clay): on the normally consolidated states (p_c within
+  5 % of the yield stress through the state, `normally_consolidated` in materials.json)
+  the bounding surface is Cam-Clay's yield surface and the stress is on it, so q/p and
+  ε_v must follow grainlaw's own Cam-Clay (the `modified_cam_clay_*` columns) within
+  --cc-tolerance up to the DEM's peak and --cc-end-tolerance over the whole path
+  (check 1's 5 % and 10 %, relative to the DEM curves' largest magnitudes). Not to
+  round-off: its shear modulus is constant (G at p0) and its 1 + e fixed at 1 + e0. On
+  an overconsolidated state it is plastic inside the bounding surface and cannot pass
+  q/p = M there, so Cam-Clay's elastic range and dry-side peak are not followed: the
+  errors are reported, a step that does not converge too. The element is confined to
+  the DEM's initial stress (p0, q0) in the elastic stage (materialState 0), then
+  switched to 1; every corner moves with node 7 in the directions it is free in, so
+  the element stays homogeneous with no hourglass mode (OpenSees' SSPbrick sets its
+  stabilisation from the material's tangent when it is built, which BoundingCamClay
+  leaves at zero).
 The errors against the DEM are reported, not asserted.
 """
 import csv
@@ -46,24 +62,61 @@ class NotConverged(Exception):
     pass
 
 
-def replay(material, p0, strains, e_init=None):
+CORNERS = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+
+
+def cam_clay_element(material):
+    """A BoundingCamClay SSPbrick in the elastic stage; returns its tag. Its
+    materialState is one flag for the class, 1 at start, and a material point built
+    while it is 1 integrates plastically at zero strain before p_o is set: NaN. Set
+    to 0 through a first element; OpenSees 3.7.1 leaves p_o unset even then, so a
+    copy whose memory holds a NaN there starts NaN: build again (the failed ones kept
+    until one works, so that their memory is not reused) up to ten times."""
+    ops.element("SSPbrick", 1, 1, 2, 3, 4, 5, 6, 7, 8, 1)
+    ops.setParameter("-val", 0, "-ele", 1, "materialState")
+    tags = [1]
+    for tag in range(2, 12):
+        ops.nDMaterial(material[0], tag, *material[2:])
+        ops.element("SSPbrick", tag, 1, 2, 3, 4, 5, 6, 7, 8, tag)
+        tags.append(tag)
+        if all(math.isfinite(s) for s in ops.eleResponse(tag, "stresses")):
+            break
+    else:
+        raise NotConverged("BoundingCamClay started with NaN stresses ten times")
+    for tag in tags[:-1]:
+        ops.remove("element", tag)
+    for i, (x, y, z) in enumerate(CORNERS):
+        dofs = [d + 1 for d, c in enumerate((x, y, z)) if c == 1]
+        if i + 1 != 7 and dofs:
+            ops.equalDOF(7, i + 1, *dofs)
+    return tags[-1]
+
+
+def replay(material, p0, strains, e_init=None, q0=0.0):
     """q/p, ε_v (compression positive, from the confined state) at the axial strains
-    `strains` (ascending); `e_init` marks a ManzariDafalias material."""
+    `strains` (ascending); `e_init` marks a ManzariDafalias material, `q0` the initial
+    deviatoric stress (BoundingCamClay)."""
     ops.wipe()
     ops.model("basic", "-ndm", 3, "-ndf", 3)
-    corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+    corners = CORNERS
     for i, (x, y, z) in enumerate(corners):
         ops.node(i + 1, float(x), float(y), float(z))
         ops.fix(i + 1, int(x == 0), int(y == 0), int(z == 0))
     ops.nDMaterial(*material)
     sand = e_init is not None
-    ops.element("SSPbrick" if sand else "stdBrick", 1, 1, 2, 3, 4, 5, 6, 7, 8, 1)
-    for n in (6, 7, 8):
-        ops.equalDOF(5, n, 3)
+    cam = material[0] == "BoundingCamClay"
+    if cam:
+        element, control = cam_clay_element(material), 7
+    else:
+        element, control = 1, 5
+        ops.element("SSPbrick" if sand else "stdBrick", 1, 1, 2, 3, 4, 5, 6, 7, 8, 1)
+        for n in (6, 7, 8):
+            ops.equalDOF(5, n, 3)
     ops.timeSeries("Linear", 1)
     ops.pattern("Plain", 1, 1)
+    radial, axial = p0 - q0 / 3, p0 + 2 * q0 / 3
     for i, (x, y, z) in enumerate(corners):
-        ops.load(i + 1, -p0 / 4 * (x == 1), -p0 / 4 * (y == 1), -p0 / 4 * (z == 1))
+        ops.load(i + 1, -radial / 4 * (x == 1), -radial / 4 * (y == 1), -axial / 4 * (z == 1))
     ops.system("FullGeneral")
     ops.numberer("Plain")
     ops.constraints("Transformation")
@@ -83,27 +136,29 @@ def replay(material, p0, strains, e_init=None):
     if sand:
         ops.setParameter("-val", e_init, "-ele", 1, "voidRatio", str(material[1]))
         ops.updateMaterialStage("-material", material[1], "-stage", 1)
+    if cam:
+        ops.setParameter("-val", 1, "-ele", element, "materialState")
     ops.loadConst("-time", 0.0)
     volume = lambda: -ops.nodeDisp(5, 3) - ops.nodeDisp(2, 1) - ops.nodeDisp(4, 2)
     ev0 = volume()
     ops.timeSeries("Linear", 2)
     ops.pattern("Plain", 2, 2)
-    ops.load(5, 0.0, 0.0, -1.0)
+    ops.load(control, 0.0, 0.0, -1.0)
     out = []
     done = 0.0
-    z0 = ops.nodeDisp(5, 3)
+    z0 = ops.nodeDisp(control, 3)
     for target in strains[1:]:
         # Four steps per DEM row; at the perfectly plastic limit the Newton tangent is
         # nearly singular, so a failed step is retried in ten smaller ones with the
         # Krylov–Newton update.
-        ops.integrator("DisplacementControl", 5, 3, -(target - done) / 4)
+        ops.integrator("DisplacementControl", control, 3, -(target - done) / 4)
         if ops.analyze(4) != 0:
             # Retried in 10, then 100 smaller steps (the ManzariDafalias' explicit
             # integration is not smooth enough for Newton near its peak).
             ops.algorithm("KrylovNewton")
             for parts, algorithm in ((10, "KrylovNewton"), (100, "KrylovNewton"), (100, "NewtonLineSearch")):
                 ops.algorithm(algorithm)
-                ops.integrator("DisplacementControl", 5, 3, -(target + ops.nodeDisp(5, 3) - z0) / parts)
+                ops.integrator("DisplacementControl", control, 3, -(target + ops.nodeDisp(control, 3) - z0) / parts)
                 if ops.analyze(parts) == 0:
                     break
             else:
@@ -112,7 +167,7 @@ def replay(material, p0, strains, e_init=None):
             if not sand:
                 ops.algorithm("Newton")
         done = target
-        s = ops.eleResponse(1, "stresses")[:6]
+        s = ops.eleResponse(element, "stresses")[:6]
         sa, sr = -s[2], -0.5 * (s[0] + s[1])
         p, q = (sa + 2 * sr) / 3, sa - sr
         out.append((q / p, volume() - ev0))
@@ -122,6 +177,7 @@ def replay(material, p0, strains, e_init=None):
 def main():
     arg = lambda name, default: float(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else default
     tol, md_tol = arg("--tolerance", 0.05), arg("--md-tolerance", 0.10)
+    cc_tol, cc_end_tol = arg("--cc-tolerance", 0.05), arg("--cc-end-tolerance", 0.10)
     materials = json.loads((HERE / "materials.json").read_text())
     failed = []
     for m in materials:
@@ -131,11 +187,13 @@ def main():
         ea = [float(r["eps_a"]) for r in rows]
         eta = [float(r["stress_ratio"]) for r in rows]
         ev = [float(r["eps_v"]) for r in rows]
+        held = m.get("normally_consolidated", True)
         try:
-            got = replay(m["material"], m["p0"], ea, m.get("e_init"))
+            got = replay(m["material"], m["p0"], ea, m.get("e_init"), m.get("q0", 0.0))
         except NotConverged as e:
             print(f"opensees {m['model']} {m['path']}: {e}")
-            failed.append(f"{m['model']} {m['path']} ({e})")
+            if held:
+                failed.append(f"{m['model']} {m['path']} ({e})")
             continue
         peak = max(range(len(eta)), key=lambda i: eta[i])
         se = max(abs(x) for x in eta)
@@ -157,6 +215,18 @@ def main():
             print(f"{line}; against grainlaw's SANISAND: q/p {own[0]:.4f}, ε_v {own[1]:.4f}")
             if not max(own) <= md_tol:
                 failed.append(f"{m['path']} (ManzariDafalias off grainlaw's SANISAND by {max(own):.3f})")
+        elif m["model"] == "modified_cam_clay":
+            own_eta = [float(r["modified_cam_clay_stress_ratio"]) for r in rows]
+            own_ev = [float(r["modified_cam_clay_eps_v"]) for r in rows]
+            own_peak = err(max(peak, 1), own_eta, own_ev)
+            own_end = err(len(eta) - 1, own_eta, own_ev)
+            state = ("normally consolidated" if held else
+                     f"overconsolidated, p_c/p_y = {m['overconsolidation']:.3g}: reported")
+            print(f"{line}; against grainlaw's Cam-Clay: q/p {own_peak[0]:.4f} to the peak, "
+                  f"{own_end[0]:.4f} at the end, ε_v {own_peak[1]:.4f}, {own_end[1]:.4f} ({state})")
+            if held and not (max(own_peak) <= cc_tol and max(own_end) <= cc_end_tol):
+                failed.append(f"{m['path']} (BoundingCamClay off grainlaw's Cam-Clay by "
+                              f"{max(own_peak):.3f} to the peak, {max(own_end):.3f} at the end)")
         else:
             print(f"{line} (η_cs {m['eta_cs']:.4f})")
             if not abs(end - m["eta_cs"]) <= tol * m["eta_cs"]:
@@ -164,8 +234,16 @@ def main():
     if failed:
         print("FAILED: " + ", ".join(failed))
         sys.exit(1)
-    print("opensees: every DruckerPrager carries its critical stress ratio, every "
-          "ManzariDafalias follows grainlaw's SANISAND")
+    models = {m["model"].split("_")[0] for m in materials}
+    held = [m for m in materials if m["model"] == "modified_cam_clay" and m["normally_consolidated"]]
+    done = [text for key, text in (
+        ("drucker", "every DruckerPrager carries its critical stress ratio"),
+        ("sanisand", "every ManzariDafalias follows grainlaw's SANISAND"),
+        ("modified", f"the BoundingCamClay of the {len(held)} normally consolidated states "
+                     "follows grainlaw's Cam-Clay" if held else
+                     "no state is normally consolidated: BoundingCamClay reported only"),
+    ) if key in models]
+    print("opensees: " + "; ".join(done))
 
 
 if __name__ == "__main__":
