@@ -1,21 +1,9 @@
 //! The `grainlaw` binary end to end.
 
+mod common;
+use common::{fresh_dir, grainlaw};
+
 use std::process::Command;
-
-fn grainlaw(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_grainlaw"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-/// A fresh folder `grainlaw_cli_NAME_PID` in the system's temporary folder.
-fn fresh_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("grainlaw_cli_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// `grainlaw SUBCOMMAND FILE --out FOLDER/out --quiet` with `text` written to
 /// FOLDER/FILE in a fresh folder: the folder, and the command ready to run.

@@ -2,6 +2,9 @@
 //! polydisperse packing, frame invariance, LAMMPS' own virial on LAMMPS' dumps, and the
 //! rattler rule on engine and LAMMPS packings.
 
+mod common;
+use common::repo;
+
 use grainlaw::driver::experiment::Experiment;
 use grainlaw::scene::Scene;
 use grainlaw_cg::fields::{Fields, Kernel, FIELD_NAMES};
@@ -16,13 +19,9 @@ use grainlaw_rve::contact::MeanPair;
 use grainlaw_rve::packing::Packing;
 use grainlaw_rve::Options;
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use std::path::{Path, PathBuf};
+
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()

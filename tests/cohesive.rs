@@ -4,19 +4,18 @@
 //! a packing prepared once (`preparation.load`) to fit CI (2 cores, 150 s in all). Each
 //! test states the physics it checks and where its tolerance comes from.
 
+mod common;
+use common::repo;
+
 use grainlaw::cli::run::{run_scene, Outcome};
 use grainlaw::driver::experiment::{Row, StageReport};
 use grainlaw::outputs::series;
 use grainlaw::scene::{Path as LoadPath, Scene, Stage};
 use grainlaw_rve::contact::{NormalSpec, TangentialSpec};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::OnceLock;
 
 const COUNT: usize = 250;
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("grainlaw_coh_{}_{name}", std::process::id()));

@@ -3,26 +3,10 @@
 //! scene is refused before anything runs, with the table, the field, the value and the
 //! valid choices.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{fresh_dir, grainlaw, repo};
 
-fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
-
-fn fresh_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grainlaw_spec_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn grainlaw(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grainlaw"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use std::path::Path;
 
 /// A CSV file as its header and rows of numbers.
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {

@@ -138,7 +138,11 @@ fn every_scene_in_data_scenes_runs() {
 /// Servo, triaxial compression at constant lateral stress (issue 4: the controlled
 /// components within 1 % of their targets after the transient, taken as the first 10 %
 /// of the stage). The target is the lateral stress at the stage start. The servo reads
-/// the reported stress: equal to round-off.
+/// the reported stress: the engine sums it in the force pass, before the O(dt²)
+/// position corrections of the pairs that touched or parted in the step (this law's
+/// dashpot jumps), which the series' coarse graining sees: within 1e-6 relative
+/// (`rve/tests/energy.rs` measures 3.5e-8–1.2e-7 in an agitated packing), while one
+/// contact missing would show at ~1e-3 here.
 #[test]
 fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
     let mut scene = load_scene(&repo("data/scenes/triaxial.toml"));
@@ -164,7 +168,7 @@ fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
             );
         }
         assert!(
-            (r.servo_stress - r.tensors.stress).norm() < 1e-12 * r.tensors.stress.norm(),
+            (r.servo_stress - r.tensors.stress).norm() < 1e-6 * r.tensors.stress.norm(),
             "the servo's stress is the reported one"
         );
     }
@@ -277,20 +281,20 @@ fn frictionless_packing_near_jamming_isotropic_and_oedometric_agree() {
             })
     };
     let mut compared = 0;
+    let mut off = Vec::new();
     for &(phi, pb, zb) in &cb[1..] {
         if let Some((pa, za)) = interp(&ca, phi) {
             eprintln!("phi {phi:.5}: p {pa:.2} (iso) {pb:.2} (oedometric); C* {za:.3} {zb:.3}");
-            assert!(
-                (pa - pb).abs() < 0.05 * pa,
-                "φ = {phi}: p iso {pa} vs oedometric {pb}"
-            );
-            assert!(
-                (za - zb).abs() < 0.05 * za,
-                "φ = {phi}: C* iso {za} vs oedometric {zb}"
-            );
+            if (pa - pb).abs() >= 0.05 * pa {
+                off.push(format!("φ = {phi}: p iso {pa} vs oedometric {pb}"));
+            }
+            if (za - zb).abs() >= 0.05 * za {
+                off.push(format!("φ = {phi}: C* iso {za} vs oedometric {zb}"));
+            }
             compared += 1;
         }
     }
+    assert!(off.is_empty(), "{off:?}");
     assert!(
         compared >= 3,
         "compared at {compared} volume fractions: {ca:?} {cb:?}"

@@ -11,6 +11,9 @@
 //! friction) makes a frictional packing under load diverge (it is chaotic), and the
 //! CSV's 17-digit floats show it.
 
+mod common;
+use common::fresh_dir;
+
 use grainlaw::driver::checkpoint::{self, Position};
 use grainlaw::scene::Scene;
 use std::os::unix::process::ExitStatusExt;
@@ -58,13 +61,6 @@ rate = 1e-5
 strain = 0.001
 friction = 0.3
 "#;
-
-fn fresh_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grainlaw_resume_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// `grainlaw run SCENE --out OUT --quiet --threads 1 EXTRA…`.
 fn grainlaw_run(scene: &Path, out: &Path, extra: &[&str]) -> Command {

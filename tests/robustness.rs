@@ -3,6 +3,9 @@
 //! what is wrong; every failure exits non-zero with the code of its kind (README, "Exit
 //! codes"); interrupted and failed runs keep what they reached.
 
+mod common;
+use common::fresh_dir;
+
 use grainlaw::analysis::fit::{fit, FitError, Model};
 use grainlaw::scene::Scene;
 use grainlaw_cg::lammps::{self, DumpFormat};
@@ -16,14 +19,6 @@ const INTERRUPTED: i32 = 3;
 const NUMERICAL: i32 = 4;
 const UNPREPARED: i32 = 5;
 const IO: i32 = 6;
-
-/// A fresh folder `grainlaw_robust_NAME_PID` in the system's temporary folder.
-fn fresh_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grainlaw_robust_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// `grainlaw run DIR/scene.toml --out OUT --quiet` with `scene` written in a fresh DIR.
 fn run_into(name: &str, scene: &str, out: Option<&Path>) -> (PathBuf, Command) {

@@ -9,24 +9,13 @@
 //! thread count, a prepared state is kept as a checkpoint that restores every bit of
 //! it, and the merge orders the results by task, not by when they finished.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::{fresh_dir, grainlaw};
+
+use std::path::Path;
 use std::process::{Command, Output};
 
 const BAD_INPUT: i32 = 2;
-
-fn fresh_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grainlaw_tasks_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn grainlaw(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grainlaw"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 fn text(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr)

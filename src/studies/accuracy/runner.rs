@@ -272,12 +272,17 @@ fn run_inner(
         .map_err(|e| format!("time_step: {e}"))?;
     exp.prepare(&mut |_, _, _| {})?;
     let p = exp.rows.last().map_or(f64::NAN, |r| r.tensors.p);
-    let tolerance = scene.preparation.pressure_tolerance;
+    // Three times the preparation's tolerance: the check refuses a packing that does
+    // not hold its pressure at this time step, beyond the servo's own fluctuation,
+    // which for a small packing reloaded is of the preparation's tolerance itself
+    // (N = 50: p = 97.9–101.05 after the 200 steps, prepared within 1 % of 100).
+    let tolerance = 3.0 * scene.preparation.pressure_tolerance;
     // NaN (no row) is off target too.
     if (p - p0).abs().is_nan() || (p - p0).abs() > tolerance * p0 {
         return Err(format!(
             "the prepared packing drifted off its pressure at this time step: p = {p:.4e} \
-             after {SETTLE_STEPS} steps (target {p0:e} within {tolerance:e})"
+             after {SETTLE_STEPS} steps (target {p0:e} within {tolerance:e}, three times \
+             preparation.pressure_tolerance)"
         ));
     }
     let rate = rate(
