@@ -138,11 +138,7 @@ fn every_scene_in_data_scenes_runs() {
 /// Servo, triaxial compression at constant lateral stress (issue 4: the controlled
 /// components within 1 % of their targets after the transient, taken as the first 10 %
 /// of the stage). The target is the lateral stress at the stage start. The servo reads
-/// the reported stress: the engine sums it in the force pass, before the O(dt²)
-/// position corrections of the pairs that touched or parted in the step (this law's
-/// dashpot jumps), which the series' coarse graining sees: within 1e-6 relative
-/// (`rve/tests/energy.rs` measures 3.5e-8–1.2e-7 in an agitated packing), while one
-/// contact missing would show at ~1e-3 here.
+/// the reported stress: equal to round-off.
 #[test]
 fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
     let mut scene = load_scene(&repo("data/scenes/triaxial.toml"));
@@ -168,7 +164,7 @@ fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
             );
         }
         assert!(
-            (r.servo_stress - r.tensors.stress).norm() < 1e-6 * r.tensors.stress.norm(),
+            (r.servo_stress - r.tensors.stress).norm() < 1e-12 * r.tensors.stress.norm(),
             "the servo's stress is the reported one"
         );
     }
