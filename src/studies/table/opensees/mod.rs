@@ -54,7 +54,7 @@
 use super::calibration::Calibration;
 use crate::analysis::calibrate::cam_clay::{self, CamClay};
 use crate::analysis::calibrate::sanisand::{self, Sanisand};
-use crate::analysis::calibrate::{ElementPath, Test};
+use crate::analysis::calibrate::{ElementPath, Material as _, Test};
 use crate::outputs::atomically;
 use serde::Serialize;
 use std::path::Path;
@@ -67,7 +67,7 @@ const TRIAXIAL: &str = include_str!("triaxial.py");
 /// by less than 0.2 % over the paths.
 const REGULARISATION: f64 = 1e-4;
 
-#[derive(Serialize)]
+#[derive(Serialize, Default)]
 struct Material {
     model: String,
     path: String,
@@ -184,9 +184,7 @@ fn write_sanisand(
             eta_cs: law.m_c,
             material,
             e_init: Some(st.e),
-            q0: None,
-            overconsolidation: None,
-            normally_consolidated: None,
+            ..Material::default()
         });
     }
     py.push_str("}\n");
@@ -205,10 +203,10 @@ const NORMALLY_CONSOLIDATED: f64 = 1.05;
 /// mu_o alpha lambda h m) for a state (e0, p0, q0), and its p_c over the yield stress
 /// through it.
 fn bounding_cam_clay(law: &CamClay, e0: f64, p0: f64, q0: f64) -> (Vec<f64>, f64) {
-    let pc = law.point(e0, p0, q0).pc;
+    let point = law.point(e0, p0, q0);
+    let pc = point.pc;
+    let (bulk, shear) = point.elastic();
     let c = law.m * (2.0f64 / 3.0).sqrt();
-    let bulk = (1.0 + e0) * p0 / law.kappa;
-    let shear = 3.0 * bulk * (1.0 - 2.0 * law.nu) / (2.0 * (1.0 + law.nu));
     let r0 = (p0 * p0 + 2.0 * q0 * q0 / 3.0) / (2.0 * p0);
     let through = p0 + q0 * q0 / (law.m * law.m * p0);
     (
@@ -289,10 +287,10 @@ fn write_cam_clay(
             p0,
             eta_cs: law.m,
             material,
-            e_init: None,
             q0: Some(q0),
             overconsolidation: Some(over),
             normally_consolidated: Some(over <= NORMALLY_CONSOLIDATED),
+            ..Material::default()
         });
     }
     py.push_str("}\n");
@@ -374,10 +372,7 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
                     .as_array()
                     .cloned()
                     .unwrap_or_default(),
-                    e_init: None,
-                    q0: None,
-                    overconsolidation: None,
-                    normally_consolidated: None,
+                    ..Material::default()
                 });
             }
         }
@@ -420,7 +415,6 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::calibrate::Material as _;
 
     const LAW: CamClay = CamClay {
         lambda: 0.1,

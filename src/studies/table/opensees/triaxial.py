@@ -155,7 +155,6 @@ def replay(material, p0, strains, e_init=None, q0=0.0):
         if ops.analyze(4) != 0:
             # Retried in 10, then 100 smaller steps (the ManzariDafalias' explicit
             # integration is not smooth enough for Newton near its peak).
-            ops.algorithm("KrylovNewton")
             for parts, algorithm in ((10, "KrylovNewton"), (100, "KrylovNewton"), (100, "NewtonLineSearch")):
                 ops.algorithm(algorithm)
                 ops.integrator("DisplacementControl", control, 3, -(target + ops.nodeDisp(control, 3) - z0) / parts)
@@ -163,9 +162,7 @@ def replay(material, p0, strains, e_init=None, q0=0.0):
                     break
             else:
                 raise NotConverged(f"the axial step to ε_a = {target:.4g} did not converge")
-            ops.algorithm("KrylovNewton")
-            if not sand:
-                ops.algorithm("Newton")
+            ops.algorithm("KrylovNewton" if sand else "Newton")
         done = target
         s = ops.eleResponse(element, "stresses")[:6]
         sa, sr = -s[2], -0.5 * (s[0] + s[1])
