@@ -112,6 +112,7 @@ pub fn build_pairs<H: Default + Copy + Send>(
     x: &[Vector3<f64>],
     radius: &[f64],
     margin: f64,
+    min_len: usize,
 ) -> Vec<Pair<H>> {
     let r_max = radius.iter().copied().fold(0.0, f64::max);
     let cutoff = 2.0 * r_max + margin;
@@ -126,7 +127,7 @@ pub fn build_pairs<H: Default + Copy + Send>(
 
     let per_particle: Vec<Vec<Pair<H>>> = (0..x.len())
         .into_par_iter()
-        .with_min_len(64)
+        .with_min_len(min_len)
         .map(|i| {
             let c = Bins::coords(&reduced[i], dims);
             let mut found: Vec<Pair<H>> = Vec::new();
@@ -268,7 +269,7 @@ mod tests {
                 })
                 .collect();
             let radius: Vec<f64> = (0..n).map(|_| 0.4 + 0.4 * rng.random::<f64>()).collect();
-            let got: Vec<_> = build_pairs::<()>(&cell, &x, &radius, 0.3)
+            let got: Vec<_> = build_pairs::<()>(&cell, &x, &radius, 0.3, 64)
                 .iter()
                 .map(|p| (p.i, p.j, p.shift))
                 .collect();

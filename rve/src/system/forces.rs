@@ -34,6 +34,7 @@ impl<L: ContactLaw> System<L> {
             booked: self.law.viscous() && dt > 0.0,
             dt,
         };
+        let alone = rayon::current_num_threads() == 1 || !self.shared();
         let p = &mut self.particles;
         let kin = Kinematics {
             x: &p.x,
@@ -45,9 +46,7 @@ impl<L: ContactLaw> System<L> {
             inv_mass: &p.inv_mass,
             half_dt: 0.5 * dt,
         };
-        let nudged = if rayon::current_num_threads() == 1
-            || self.pairs.len() < self.parallel_min_pairs
-        {
+        let nudged = if alone {
             let (force, torque) = (&mut p.force, &mut p.torque);
             force.fill(Vector3::zeros());
             torque.fill(Vector3::zeros());

@@ -184,12 +184,30 @@ impl<L: ContactLaw> System<L> {
         Ok(())
     }
 
+    /// Items per rayon task of the passes over `n` particles (kicks, drift, affine map,
+    /// rebuild): all in one task, run where the caller is, when the pair pass is not
+    /// shared out either. A step of a small system takes a few hundred microseconds,
+    /// and waking the other threads for its few microseconds of kicks made 2 threads
+    /// take 22 % longer than 1 at N = 1000 (BENCHMARKS.md).
+    fn task_len(&self, n: usize) -> usize {
+        if self.shared() {
+            chunk_len(n)
+        } else {
+            n.max(1)
+        }
+    }
+
+    /// Whether the step is shared out over the threads ([`Options::parallel_min_pairs`]).
+    fn shared(&self) -> bool {
+        self.pairs.len() >= self.parallel_min_pairs
+    }
+
     pub fn step(&mut self) -> Result<(), EngineError> {
         let dt = self.dt;
         let half = 0.5 * dt;
         let l = self.velocity_gradient;
+        let chunk = self.task_len(self.particles.len());
         let p = &mut self.particles;
-        let chunk = chunk_len(p.len());
 
         // 1–2: half kick, predicted velocities, drift.
         (

@@ -17,7 +17,7 @@ impl<L: ContactLaw> System<L> {
         let max_d2 = x
             .par_iter()
             .zip(self.s_at_build.par_iter())
-            .with_min_len(4096)
+            .with_min_len(self.task_len(x.len()).max(4096))
             // f64::max drops a NaN: map it to ∞ so that a non-finite position forces
             // the rebuild, whose check stops the run at this step.
             .map(|(x, s0)| {
@@ -71,10 +71,12 @@ impl<L: ContactLaw> System<L> {
             });
         }
         let cell = &self.cell;
+        let task = self.task_len(self.particles.len());
         let bad = self
             .particles
             .x
             .par_iter_mut()
+            .with_min_len(task)
             .map(|x| {
                 if !x.iter().all(|c| c.is_finite()) {
                     return 1usize;
@@ -91,6 +93,7 @@ impl<L: ContactLaw> System<L> {
             &self.particles.x,
             &self.particles.radius,
             self.law.max_reach(self.particles.max_radius()) + self.skin,
+            if self.shared() { 64 } else { task },
         );
         self.pair_force = carry_over(&self.pairs, &self.pair_force, &mut pairs);
         self.pairs = pairs;

@@ -43,8 +43,9 @@ pub struct Options {
     pub skin_fraction: f64,
     /// Sort particles along a space-filling curve at start-up, for cache locality.
     pub sort_particles: bool,
-    /// The fewest pairs for which the force sum is shared out over the threads; below
-    /// it one thread sums in one pass (bit-identical either way). A small RVE in a
+    /// The fewest pairs for which the step is shared out over the threads (the pair
+    /// pass and the per-particle passes); below it one thread does all of it, the
+    /// forces summed in one pass (bit-identical either way). A small RVE in a
     /// sweep runs beside others that keep the other threads busy.
     pub parallel_min_pairs: usize,
 }
