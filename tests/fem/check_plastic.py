@@ -3,10 +3,11 @@
     python tests/fem/check_plastic.py DIR [--strict]
 
 DIR is the output of `grainlaw table` on a sweep with drained triaxial and oedometric
-paths: DIR/params.json `calibration.drucker_prager` (one parameter set per class of
-states, dense and/or loose) and DIR/calibration/NAME_STATE.csv (the DEM path in the
-axisymmetric invariants, compression positive, with the Rust calibration's own
-prediction in the `drucker_prager_*` columns).
+paths: DIR/params.json `calibration.drucker_prager_states` (one parameter set per
+state) and `calibration.drucker_prager` (one per class of states, dense and/or loose),
+and DIR/calibration/NAME_STATE.csv (the DEM path in the axisymmetric invariants,
+compression positive, with the Rust calibration's own prediction in the
+`drucker_prager_state_*` and `drucker_prager_*` columns).
 
 The law (README, "Calibrated elasto-plastic laws"), as a return-mapping material point
 in 3D (stress tension positive as in the tables; p = −tr σ/3, q = √(3/2) |s|):
@@ -36,9 +37,12 @@ Two levels, both printed:
    substeps per DEM row; what differs is the FEM's Newton tolerance, 1e-9 of the
    residual, and the finite-difference tangent);
 2. the issue's acceptance against the DEM: 5 % up to the peak and 10 % at the end for
-   triaxial, 5 % for the oedometric path. Asserted only with --strict: the DEM curves of
-   500 spheres fluctuate by several per cent and the law does not follow them within
-   these figures (VALIDATION.md gives by how much), so CI reports them without failing.
+   triaxial, 5 % for the oedometric path. Asserted for the triaxial paths with the sets
+   per state (`calibration.drucker_prager_states`, each fitted to its state's path);
+   reported for the oedometric paths (a prediction: the law was fitted to the triaxial
+   path) and for the sets per class (one set over the sweep's decade of p, which does
+   not follow the peak and the dilatancy as they change with p), which miss by a few
+   per cent (VALIDATION.md gives by how much); --strict asserts those too.
 """
 import csv
 import json
@@ -291,7 +295,7 @@ def errors(dem, fem, peak):
     return float(np.max(e[: peak + 1])), float(np.max(e))
 
 
-def run_path(law, el, csvpath, triaxial):
+def run_path(law, el, csvpath, triaxial, column):
     d = read_csv(csvpath)
     k, g = el["bulk"], el["shear"]
     p0, q0 = d["p"][0], d["q"][0]
@@ -318,8 +322,8 @@ def run_path(law, el, csvpath, triaxial):
         "vol": errors(second[0], second[1], peak),
     }
     # Verification against the Rust calibration's prediction of the same law.
-    ref_eta = d["drucker_prager_stress_ratio"][:n]
-    ref_v = d["drucker_prager_eps_v"][:n] if triaxial else d["drucker_prager_p"][:n]
+    ref_eta = d[f"{column}_stress_ratio"][:n]
+    ref_v = d[f"{column}_eps_v"][:n] if triaxial else d[f"{column}_p"][:n]
     res["verify"] = max(errors(ref_eta, q / p, n - 1)[1], errors(ref_v, second[1], n - 1)[1])
     res["curves"] = (d["eps_a"][:n], eta_dem, q / p, second[0], second[1])
     return res
@@ -360,36 +364,48 @@ def main():
         raise SystemExit(__doc__)
     out = Path(args[0])
     strict = "--strict" in args
-    params = json.loads((out / "params.json").read_text())
-    sets = params.get("calibration", {}).get("drucker_prager", [])
-    if not sets:
-        raise SystemExit(f"{out}/params.json: no calibration.drucker_prager (the sweep needs triaxial paths and probes)")
-    verify_fail, accept_fail, curves = [], [], []
-    for st in sets:
-        law = Law(st["parameters"])
-        for el in st["elastic"]:
-            name = el["path"]
-            triaxial = name.startswith("triaxial")
-            path = out / "calibration" / f"{name}.csv"
-            r = run_path(law, el, path, triaxial)
-            second = "ε_v" if triaxial else "p"
-            lim_peak, lim_end = (0.05, 0.10) if triaxial else (0.05, 0.05)
-            ok = r["eta"][0] <= lim_peak and r["vol"][0] <= lim_peak and r["eta"][1] <= lim_end and r["vol"][1] <= lim_end
-            print(f"{'(a) triaxial' if triaxial else '(b) oedometric'} {name} [{st['states']}]: "
-                  f"q/p to the peak {r['eta'][0]:.3f}, whole path {r['eta'][1]:.3f}; "
-                  f"{second} to the peak {r['vol'][0]:.3f}, whole path {r['vol'][1]:.3f} "
-                  f"(issue: {lim_peak:.2f}/{lim_end:.2f}: {'met' if ok else 'NOT met'}); "
-                  f"FEM vs calibrated law {r['verify']:.1e}")
-            curves.append(("triaxial" if triaxial else "oedometric", f"{st['states']} {name}", r["curves"]))
-            if not r["verify"] <= 1e-4:
-                verify_fail.append(name)
-            if not ok:
-                accept_fail.append(name)
+    cal = json.loads((out / "params.json").read_text()).get("calibration", {})
+    # (kind, its sets, the CSV columns of the Rust prediction)
+    kinds = [
+        ("per state", cal.get("drucker_prager_states", []), "drucker_prager_state"),
+        ("per class", cal.get("drucker_prager", []), "drucker_prager"),
+    ]
+    if not kinds[0][1]:
+        raise SystemExit(f"{out}/params.json: no calibration.drucker_prager_states (the sweep needs triaxial paths and probes)")
+    verify_fail, accept_fail, reported, curves = [], [], [], []
+    for kind, sets, column in kinds:
+        for st in sets:
+            law = Law(st["parameters"])
+            for el in st["elastic"]:
+                name = el["path"]
+                triaxial = name.startswith("triaxial")
+                path = out / "calibration" / f"{name}.csv"
+                r = run_path(law, el, path, triaxial, column)
+                second = "ε_v" if triaxial else "p"
+                lim_peak, lim_end = (0.05, 0.10) if triaxial else (0.05, 0.05)
+                ok = r["eta"][0] <= lim_peak and r["vol"][0] <= lim_peak and r["eta"][1] <= lim_end and r["vol"][1] <= lim_end
+                print(f"{'(a) triaxial' if triaxial else '(b) oedometric'} {name} [set {kind}: {st['states']}]: "
+                      f"q/p to the peak {r['eta'][0]:.3f}, whole path {r['eta'][1]:.3f}; "
+                      f"{second} to the peak {r['vol'][0]:.3f}, whole path {r['vol'][1]:.3f} "
+                      f"(issue: {lim_peak:.2f}/{lim_end:.2f}: {'met' if ok else 'NOT met'}); "
+                      f"FEM vs calibrated law {r['verify']:.1e}")
+                if kind == "per state":
+                    curves.append(("triaxial" if triaxial else "oedometric", f"{st['states']} {name}", r["curves"]))
+                if not r["verify"] <= 1e-4:
+                    verify_fail.append(f"{name} ({kind})")
+                # Asserted: check 1 with the sets per state (each fitted to its path);
+                # the oedometric predictions and the sets per class are reported
+                # (VALIDATION.md says by how much they miss), --strict asserts them.
+                asserted = strict or (kind == "per state" and triaxial)
+                if not ok:
+                    (accept_fail if asserted else reported).append(f"{name} ({kind})")
     picture(curves, out / "plastic.png")
     print(f"verification (FEM = calibrated law within 1e-4): {'passed' if not verify_fail else 'FAILED ' + ', '.join(verify_fail)}")
-    print(f"acceptance against the DEM (issue 14 tolerances): {len(accept_fail)} path(s) outside: {', '.join(accept_fail) or 'none'}"
-          + ("" if strict else " (reported; --strict asserts it)"))
-    if verify_fail or (strict and accept_fail):
+    print(f"acceptance against the DEM (issue 14 tolerances), asserted: "
+          f"{len(accept_fail)} path(s) outside: {', '.join(accept_fail) or 'none'}")
+    print(f"reported (oedometric predictions, sets per class; --strict asserts them): "
+          f"{len(reported)} path(s) outside: {', '.join(reported) or 'none'}")
+    if verify_fail or accept_fail:
         sys.exit(1)
 
 

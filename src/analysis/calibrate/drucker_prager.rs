@@ -202,7 +202,8 @@ fn residuals(law: Hardening, paths: &[&ElementPath]) -> Vec<f64> {
 #[derive(Clone, Debug, Serialize)]
 pub struct Calibrated {
     pub model: &'static str,
-    pub states: &'static str,
+    /// The class ("dense", "loose") or, for a set per state, the state's label.
+    pub states: String,
     pub parameters: Vec<Parameter>,
     /// Derived: peak and critical friction angles, largest dilatancy angle, cohesion.
     pub derived: Vec<Parameter>,
@@ -311,25 +312,14 @@ fn has_peak(paths: &[&ElementPath]) -> bool {
     2 * peaked > paths.len()
 }
 
-/// Calibrates on the triaxial `fitted` paths (one class of states); `predicted` are
-/// paths it is then run on without refitting.
-pub fn calibrate(
-    states: &'static str,
-    fitted: &[&ElementPath],
-    predicted: &[&ElementPath],
-) -> Result<Calibrated, String> {
-    if fitted.is_empty() || fitted.iter().any(|p| p.test != Test::Triaxial) {
-        return Err(format!(
-            "Drucker–Prager ({states}): needs drained triaxial paths, got {:?}",
-            fitted.iter().map(|p| &p.label).collect::<Vec<_>>()
-        ));
-    }
-    // The strength envelope q = M (p + a) of the last fifth of every path: the
-    // attraction a (cohesion c = a tan φ) from all pressures at once. Fitted as
-    // q/p = M + M a (1/p), in the stress ratio as LM fits the curves: in q the highest
-    // pressure would outweigh the others by its p, and a sweep over a decade of p whose
-    // residual q/p grows with p (linear springs: 1.03 at p = 60, 1.30 at 960) put the
-    // apex −a at three quarters of the lowest state's p.
+/// The attraction a of the critical envelope q = η (p + a) through the last fifth of
+/// every path, with its standard error. Fitted as q/p = M + M a (1/p), in the stress
+/// ratio as LM fits the curves: in q the highest pressure would outweigh the others by
+/// its p, and a sweep over a decade of p whose residual q/p grows with p (linear
+/// springs: 1.03 at p = 60, 1.30 at 960) put the apex −a at three quarters of the
+/// lowest state's p. One pressure cannot separate friction from cohesion: no
+/// attraction.
+pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
     let (mut inv_p, mut ratio) = (Vec::new(), Vec::new());
     for path in fitted {
         let n = path.len();
@@ -338,14 +328,34 @@ pub fn calibrate(
             ratio.push(path.q[i] / path.p[i]);
         }
     }
-    let (m_env, b_env, b_err) = if fitted.len() > 1 {
-        let f = fit(Model::Linear, &inv_p, &ratio, None).map_err(|e| format!("envelope: {e}"))?;
-        (f.params[0], f.params[1], f.uncertainty[1])
-    } else {
-        // One pressure cannot separate friction from cohesion: no attraction.
-        (ratio.iter().sum::<f64>() / ratio.len() as f64, 0.0, 0.0)
+    if fitted.len() < 2 {
+        return Ok((0.0, 0.0));
+    }
+    let f = fit(Model::Linear, &inv_p, &ratio, None).map_err(|e| format!("envelope: {e}"))?;
+    let (m, b, b_err) = (f.params[0], f.params[1], f.uncertainty[1]);
+    Ok((b / m, b_err / m))
+}
+
+/// Calibrates on the triaxial `fitted` paths (one class of states, or one state);
+/// `predicted` are paths it is then run on without refitting. The attraction is the
+/// envelope's through `fitted` unless `attraction` gives it (a, standard error): a set
+/// per state takes its class's, which one path cannot determine.
+pub fn calibrate(
+    states: &str,
+    fitted: &[&ElementPath],
+    predicted: &[&ElementPath],
+    attraction: Option<(f64, f64)>,
+) -> Result<Calibrated, String> {
+    if fitted.is_empty() || fitted.iter().any(|p| p.test != Test::Triaxial) {
+        return Err(format!(
+            "Drucker–Prager ({states}): needs drained triaxial paths, got {:?}",
+            fitted.iter().map(|p| &p.label).collect::<Vec<_>>()
+        ));
+    }
+    let (a, a_err) = match attraction {
+        Some(a) => a,
+        None => envelope(fitted)?,
     };
-    let a = b_env / m_env;
     // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
     // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
     // shear strain, r_s ≥ 0) kept.
@@ -494,7 +504,7 @@ pub fn calibrate(
     parameters.extend([par(
         "a",
         a,
-        Some(b_err / m_env),
+        Some(a_err),
         "stress",
         "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
     )]);
@@ -561,7 +571,7 @@ pub fn calibrate(
     };
     Ok(Calibrated {
         model: "drucker_prager",
-        states,
+        states: states.to_string(),
         parameters,
         derived,
         elastic,

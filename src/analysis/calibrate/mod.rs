@@ -28,6 +28,8 @@ pub enum Test {
 pub struct ElementPath {
     /// `NAME_STATE`, as the file `paths/NAME_STATE.csv`.
     pub label: String,
+    /// The label of the state the path starts from (`STATE` of the file name).
+    pub state: String,
     pub test: Test,
     /// Prepared by `sweep.loose` (loose) or frictionless (dense).
     pub loose: bool,

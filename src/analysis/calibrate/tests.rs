@@ -27,6 +27,7 @@ fn synthetic<M: Material>(
     let n = eps.len();
     let mut path = ElementPath {
         label: "synthetic".into(),
+        state: "synthetic".into(),
         test,
         loose: false,
         eps_a: eps.clone(),
@@ -90,7 +91,7 @@ fn drucker_prager_recovers_its_own_parameters() {
         })
         .collect();
     let refs: Vec<&ElementPath> = paths.iter().collect();
-    let c = drucker_prager::calibrate("dense", &refs, &[]).unwrap();
+    let c = drucker_prager::calibrate("dense", &refs, &[], None).unwrap();
     let got = c.law;
     for (name, g, w) in [
         ("eta0", got.eta0, truth.eta0),
@@ -104,6 +105,52 @@ fn drucker_prager_recovers_its_own_parameters() {
         assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
     }
     assert!(got.a.abs() < 1e-2, "a = {}", got.a);
+    assert!(c.quality.rms_residual < 1e-4, "{}", c.quality.rms_residual);
+}
+
+/// Drucker–Prager per state (`calibration.drucker_prager_states`): one triaxial path,
+/// the attraction given (a cohesive law, a = 20 at p = 100, which one path cannot
+/// separate from η: the class's envelope supplies it). The law of the first recovery
+/// test; the same integrator, so every plastic parameter within 1e-3 relative and the
+/// residual below 1e-4, and a passed through unchanged with its standard error.
+#[test]
+fn drucker_prager_recovers_a_state_from_its_own_path() {
+    let truth = drucker_prager::Hardening {
+        eta0: 0.4,
+        eta_p: 1.6,
+        eta_cs: 1.0,
+        xi_h: 3e-3,
+        r_s: 125.0,
+        d0: -0.1,
+        d_p: 0.6,
+        a: 20.0,
+    };
+    let m = drucker_prager::Point {
+        law: truth,
+        k: 3e4,
+        g: 2e4,
+        p: 100.0,
+        q: 0.0,
+        xi: 0.0,
+    };
+    let path = synthetic(m, Test::Triaxial, 0.1, 0.0, 400, 0.6);
+    let c = drucker_prager::calibrate("p100", &[&path], &[], Some((20.0, 1.5))).unwrap();
+    let got = c.law;
+    for (name, g, w) in [
+        ("eta0", got.eta0, truth.eta0),
+        ("eta_p", got.eta_p, truth.eta_p),
+        ("eta_cs", got.eta_cs, truth.eta_cs),
+        ("xi_h", got.xi_h, truth.xi_h),
+        ("r_s", got.r_s, truth.r_s),
+        ("d0", got.d0, truth.d0),
+        ("d_p", got.d_p, truth.d_p),
+    ] {
+        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
+    }
+    assert_eq!(got.a, 20.0);
+    let a = c.parameters.iter().find(|p| p.symbol == "a").unwrap();
+    assert_eq!((a.value, a.uncertainty), (20.0, Some(1.5)));
+    assert_eq!(c.states, "p100");
     assert!(c.quality.rms_residual < 1e-4, "{}", c.quality.rms_residual);
 }
 
@@ -145,7 +192,7 @@ fn drucker_prager_recovers_a_law_without_softening() {
         })
         .collect();
     let refs: Vec<&ElementPath> = paths.iter().collect();
-    let c = drucker_prager::calibrate("loose", &refs, &[]).unwrap();
+    let c = drucker_prager::calibrate("loose", &refs, &[], None).unwrap();
     let got = c.law;
     for (name, g, w) in [
         ("eta0", got.eta0, truth.eta0),

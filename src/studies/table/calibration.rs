@@ -19,6 +19,12 @@ pub struct Calibration {
     /// One set per class of states (dense: frictionless preparation; loose:
     /// `sweep.loose`), fitted to its drained triaxial paths.
     pub drucker_prager: Vec<drucker_prager::Calibrated>,
+    /// One set per state, fitted to the state's own triaxial path with its class's
+    /// attraction, predicting the state's oedometric paths: the plastic parameters as
+    /// functions of the state (p, φ), as the elasticity already is (the probed K and G),
+    /// where one set per class cannot follow the peak and the dilatancy over a decade
+    /// of p (Bolton 1986: both fall with ln p at a given density).
+    pub drucker_prager_states: Vec<drucker_prager::Calibrated>,
     pub modified_cam_clay: Option<cam_clay::Calibrated>,
     /// One set for the loose and dense states together, fitted to every triaxial path,
     /// predicting the oedometric paths.
@@ -33,6 +39,7 @@ pub struct Calibration {
 /// A DEM path in the axisymmetric invariants (compression positive).
 fn element_path(
     label: String,
+    state: String,
     test: Test,
     loose: bool,
     r: &StateResult,
@@ -41,6 +48,7 @@ fn element_path(
     let start = rows[0].strain;
     let mut path = ElementPath {
         label,
+        state,
         test,
         loose,
         eps_a: vec![],
@@ -89,7 +97,7 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             if let (Some(test), true) = (test_of(stage), rows.len() > 2) {
                 let label = format!("{}_{}", path_name(stage), r.spec.label());
                 paths.push((
-                    element_path(label, test, loose, r, rows),
+                    element_path(label, r.spec.label(), test, loose, r, rows),
                     stage.path,
                     r.spec.pressure(),
                 ));
@@ -106,14 +114,40 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
     // The three laws (and Drucker–Prager's two classes) are fitted independently, each
     // by LM over whole paths (seconds to tens of seconds): on the pool side by side,
     // their results kept in this order.
+    // Per class the set of its triaxial paths, then per state the set of its own path
+    // with the class's attraction.
     let drucker_prager = || -> Vec<Result<drucker_prager::Calibrated, String>> {
         [(false, "dense"), (true, "loose")]
             .par_iter()
             .filter_map(|&(loose, name)| {
                 let triaxial = of(loose, LoadPath::Triaxial);
                 (!triaxial.is_empty()).then(|| {
-                    drucker_prager::calibrate(name, &triaxial, &of(loose, LoadPath::Oedometric))
+                    drucker_prager::calibrate(
+                        name,
+                        &triaxial,
+                        &of(loose, LoadPath::Oedometric),
+                        None,
+                    )
                 })
+            })
+            .collect()
+    };
+    let drucker_prager_states = || -> Vec<Result<drucker_prager::Calibrated, String>> {
+        let triaxial: Vec<&ElementPath> = paths
+            .iter()
+            .filter(|(_, k, _)| *k == LoadPath::Triaxial)
+            .map(|(p, _, _)| p)
+            .collect();
+        triaxial
+            .par_iter()
+            .map(|path| {
+                let class = of(path.loose, LoadPath::Triaxial);
+                let oedometric: Vec<&ElementPath> = of(path.loose, LoadPath::Oedometric)
+                    .into_iter()
+                    .filter(|p| p.state == path.state)
+                    .collect();
+                let attraction = drucker_prager::envelope(&class)?;
+                drucker_prager::calibrate(&path.state, &[path], &oedometric, Some(attraction))
             })
             .collect()
     };
@@ -160,11 +194,20 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
         let triaxial = all(LoadPath::Triaxial);
         (!triaxial.is_empty()).then(|| sanisand::calibrate(&triaxial, &all(LoadPath::Oedometric)))
     };
-    let (dp, (mcc, san)) = rayon::join(drucker_prager, || rayon::join(cam_clay, sanisand));
+    let ((dp, dp_states), (mcc, san)) = rayon::join(
+        || rayon::join(drucker_prager, drucker_prager_states),
+        || rayon::join(cam_clay, sanisand),
+    );
     let mut out = Calibration::default();
     for c in dp {
         match c {
             Ok(c) => out.drucker_prager.push(c),
+            Err(e) => out.errors.push(e),
+        }
+    }
+    for c in dp_states {
+        match c {
+            Ok(c) => out.drucker_prager_states.push(c),
             Err(e) => out.errors.push(e),
         }
     }
@@ -187,6 +230,15 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
         {
             if let Ok(pr) = drucker_prager::start(dp.law, &path).and_then(|m| simulate(m, &path)) {
                 preds.push(("drucker_prager", pr));
+            }
+        }
+        if let Some(dp) = out
+            .drucker_prager_states
+            .iter()
+            .find(|c| c.states == path.state)
+        {
+            if let Ok(pr) = drucker_prager::start(dp.law, &path).and_then(|m| simulate(m, &path)) {
+                preds.push(("drucker_prager_state", pr));
             }
         }
         if let Some(law) = out.modified_cam_clay.as_ref().and_then(|c| c.law) {
