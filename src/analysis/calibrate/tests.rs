@@ -56,6 +56,39 @@ fn synthetic<M: Material>(
     path
 }
 
+/// The Drucker–Prager law with a peak of the recovery tests, with attraction `a`.
+fn peaked(a: f64) -> drucker_prager::Hardening {
+    drucker_prager::Hardening {
+        eta0: 0.4,
+        eta_p: 1.6,
+        eta_cs: 1.0,
+        xi_h: 3e-3,
+        r_s: 125.0,
+        d0: -0.1,
+        d_p: 0.6,
+        a,
+    }
+}
+
+/// Every plastic parameter of `got` within 1e-3 relative of `truth`, r_s aside when
+/// the truth has none (relative to 0 it is not a figure: the tests bound r_s ξ).
+fn assert_recovered(got: &drucker_prager::Hardening, truth: &drucker_prager::Hardening) {
+    for (name, g, w) in [
+        ("eta0", got.eta0, truth.eta0),
+        ("eta_p", got.eta_p, truth.eta_p),
+        ("eta_cs", got.eta_cs, truth.eta_cs),
+        ("xi_h", got.xi_h, truth.xi_h),
+        ("r_s", got.r_s, truth.r_s),
+        ("d0", got.d0, truth.d0),
+        ("d_p", got.d_p, truth.d_p),
+    ] {
+        if name == "r_s" && w == 0.0 {
+            continue;
+        }
+        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
+    }
+}
+
 /// Drucker–Prager: triaxial compressions at p = 100, 200, 400 of a law with a peak
 /// (η 0.4 → 1.14 at ξ = 8e-3 → 1.0) and dilatancy, no attraction, K = 3e4, G = 2e4, 400 rows
 /// to ε_a = 0.1 (a row every 2.5e-4, so that the hardening over ξ_h = 3e-3 is resolved:
@@ -66,16 +99,7 @@ fn synthetic<M: Material>(
 /// (absolute 1e-2 stress units for a), the fit residual below 1e-4.
 #[test]
 fn drucker_prager_recovers_its_own_parameters() {
-    let truth = drucker_prager::Hardening {
-        eta0: 0.4,
-        eta_p: 1.6,
-        eta_cs: 1.0,
-        xi_h: 3e-3,
-        r_s: 125.0,
-        d0: -0.1,
-        d_p: 0.6,
-        a: 0.0,
-    };
+    let truth = peaked(0.0);
     let paths: Vec<ElementPath> = [100.0, 200.0, 400.0]
         .iter()
         .map(|&p| {
@@ -93,17 +117,7 @@ fn drucker_prager_recovers_its_own_parameters() {
     let refs: Vec<&ElementPath> = paths.iter().collect();
     let c = drucker_prager::calibrate("dense", &refs, &[], None).unwrap();
     let got = c.law;
-    for (name, g, w) in [
-        ("eta0", got.eta0, truth.eta0),
-        ("eta_p", got.eta_p, truth.eta_p),
-        ("eta_cs", got.eta_cs, truth.eta_cs),
-        ("xi_h", got.xi_h, truth.xi_h),
-        ("r_s", got.r_s, truth.r_s),
-        ("d0", got.d0, truth.d0),
-        ("d_p", got.d_p, truth.d_p),
-    ] {
-        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
-    }
+    assert_recovered(&got, &truth);
     assert!(got.a.abs() < 1e-2, "a = {}", got.a);
     assert!(c.quality.rms_residual < 1e-4, "{}", c.quality.rms_residual);
 }
@@ -115,16 +129,7 @@ fn drucker_prager_recovers_its_own_parameters() {
 /// residual below 1e-4, and a passed through unchanged with its standard error.
 #[test]
 fn drucker_prager_recovers_a_state_from_its_own_path() {
-    let truth = drucker_prager::Hardening {
-        eta0: 0.4,
-        eta_p: 1.6,
-        eta_cs: 1.0,
-        xi_h: 3e-3,
-        r_s: 125.0,
-        d0: -0.1,
-        d_p: 0.6,
-        a: 20.0,
-    };
+    let truth = peaked(20.0);
     let m = drucker_prager::Point {
         law: truth,
         k: 3e4,
@@ -136,17 +141,7 @@ fn drucker_prager_recovers_a_state_from_its_own_path() {
     let path = synthetic(m, Test::Triaxial, 0.1, 0.0, 400, 0.6);
     let c = drucker_prager::calibrate("p100", &[&path], &[], Some((20.0, 1.5))).unwrap();
     let got = c.law;
-    for (name, g, w) in [
-        ("eta0", got.eta0, truth.eta0),
-        ("eta_p", got.eta_p, truth.eta_p),
-        ("eta_cs", got.eta_cs, truth.eta_cs),
-        ("xi_h", got.xi_h, truth.xi_h),
-        ("r_s", got.r_s, truth.r_s),
-        ("d0", got.d0, truth.d0),
-        ("d_p", got.d_p, truth.d_p),
-    ] {
-        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
-    }
+    assert_recovered(&got, &truth);
     assert_eq!(got.a, 20.0);
     let a = c.parameters.iter().find(|p| p.symbol == "a").unwrap();
     assert_eq!((a.value, a.uncertainty), (20.0, Some(1.5)));
@@ -194,16 +189,7 @@ fn drucker_prager_recovers_a_law_without_softening() {
     let refs: Vec<&ElementPath> = paths.iter().collect();
     let c = drucker_prager::calibrate("loose", &refs, &[], None).unwrap();
     let got = c.law;
-    for (name, g, w) in [
-        ("eta0", got.eta0, truth.eta0),
-        ("eta_p", got.eta_p, truth.eta_p),
-        ("eta_cs", got.eta_cs, truth.eta_cs),
-        ("xi_h", got.xi_h, truth.xi_h),
-        ("d0", got.d0, truth.d0),
-        ("d_p", got.d_p, truth.d_p),
-    ] {
-        assert!(((g - w) / w).abs() < 1e-3, "{name}: {g} vs {w}");
-    }
+    assert_recovered(&got, &truth);
     let reach = paths
         .iter()
         .map(|p| p.eps_q.last().copied().unwrap())

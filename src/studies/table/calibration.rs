@@ -111,11 +111,11 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             .map(|(p, _, _)| p)
             .collect()
     };
-    // The three laws (and Drucker–Prager's two classes) are fitted independently, each
-    // by LM over whole paths (seconds to tens of seconds): on the pool side by side,
-    // their results kept in this order.
-    // Per class the set of its triaxial paths, then per state the set of its own path
-    // with the class's attraction.
+    // The three laws (and Drucker–Prager's classes and states) are fitted
+    // independently, each by LM over whole paths (seconds to tens of seconds): on the
+    // pool side by side, their results kept in this order. Drucker–Prager per class on
+    // the class's triaxial paths, per state on the state's own path with the class's
+    // attraction.
     let drucker_prager = || -> Vec<Result<drucker_prager::Calibrated, String>> {
         [(false, "dense"), (true, "loose")]
             .par_iter()
