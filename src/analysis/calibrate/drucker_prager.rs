@@ -320,6 +320,9 @@ fn has_peak(paths: &[&ElementPath]) -> bool {
 /// lowest state's p. One pressure cannot separate friction from cohesion: no
 /// attraction.
 pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
+    if fitted.len() < 2 {
+        return Ok((0.0, 0.0));
+    }
     let (mut inv_p, mut ratio) = (Vec::new(), Vec::new());
     for path in fitted {
         let n = path.len();
@@ -327,9 +330,6 @@ pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
             inv_p.push(1.0 / path.p[i]);
             ratio.push(path.q[i] / path.p[i]);
         }
-    }
-    if fitted.len() < 2 {
-        return Ok((0.0, 0.0));
     }
     let f = fit(Model::Linear, &inv_p, &ratio, None).map_err(|e| format!("envelope: {e}"))?;
     let (m, b, b_err) = (f.params[0], f.params[1], f.uncertainty[1]);

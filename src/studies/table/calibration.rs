@@ -138,15 +138,17 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             .filter(|(_, k, _)| *k == LoadPath::Triaxial)
             .map(|(p, _, _)| p)
             .collect();
+        // The class's envelope once per class (dense, loose), not once per state.
+        let envelopes =
+            [false, true].map(|loose| drucker_prager::envelope(&of(loose, LoadPath::Triaxial)));
         triaxial
             .par_iter()
             .map(|path| {
-                let class = of(path.loose, LoadPath::Triaxial);
                 let oedometric: Vec<&ElementPath> = of(path.loose, LoadPath::Oedometric)
                     .into_iter()
                     .filter(|p| p.state == path.state)
                     .collect();
-                let attraction = drucker_prager::envelope(&class)?;
+                let attraction = envelopes[usize::from(path.loose)].clone()?;
                 drucker_prager::calibrate(&path.state, &[path], &oedometric, Some(attraction))
             })
             .collect()
