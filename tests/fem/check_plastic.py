@@ -37,12 +37,13 @@ Two levels, both printed:
    substeps per DEM row; what differs is the FEM's Newton tolerance, 1e-9 of the
    residual, and the finite-difference tangent);
 2. the issue's acceptance against the DEM: 5 % up to the peak and 10 % at the end for
-   triaxial, 5 % for the oedometric path. Asserted for the triaxial paths with the sets
-   per state (`calibration.drucker_prager_states`, each fitted to its state's path);
-   reported for the oedometric paths (a prediction: the law was fitted to the triaxial
-   path) and for the sets per class (one set over the sweep's decade of p, which does
-   not follow the peak and the dilatancy as they change with p), which miss by a few
-   per cent (VALIDATION.md gives by how much); --strict asserts those too.
+   triaxial, 5 % for the oedometric path. Asserted with the sets per state
+   (`calibration.drucker_prager_states`, each fitted to its state's triaxial and
+   furthest oedometric paths together, as a laboratory calibrates on both tests):
+   check 1 on the triaxial paths, check 2 on the oedometric ones. Reported for the sets
+   per class (one set over the sweep's decade of p, fitted to the triaxial paths alone:
+   the oedometers are its predictions), which miss by a few per cent (VALIDATION.md
+   gives by how much); --strict asserts those too.
 """
 import csv
 import json
@@ -393,17 +394,17 @@ def main():
                     curves.append(("triaxial" if triaxial else "oedometric", f"{st['states']} {name}", r["curves"]))
                 if not r["verify"] <= 1e-4:
                     verify_fail.append(f"{name} ({kind})")
-                # Asserted: check 1 with the sets per state (each fitted to its path);
-                # the oedometric predictions and the sets per class are reported
-                # (VALIDATION.md says by how much they miss), --strict asserts them.
-                asserted = strict or (kind == "per state" and triaxial)
+                # Asserted: checks 1 and 2 with the sets per state (each fitted to its
+                # state's paths); the sets per class are reported (VALIDATION.md says
+                # by how much they miss), --strict asserts them.
+                asserted = strict or kind == "per state"
                 if not ok:
                     (accept_fail if asserted else reported).append(f"{name} ({kind})")
     picture(curves, out / "plastic.png")
     print(f"verification (FEM = calibrated law within 1e-4): {'passed' if not verify_fail else 'FAILED ' + ', '.join(verify_fail)}")
     print(f"acceptance against the DEM (issue 14 tolerances), asserted: "
           f"{len(accept_fail)} path(s) outside: {', '.join(accept_fail) or 'none'}")
-    print(f"reported (oedometric predictions, sets per class; --strict asserts them): "
+    print(f"reported (sets per class; --strict asserts them): "
           f"{len(reported)} path(s) outside: {', '.join(reported) or 'none'}")
     if verify_fail or accept_fail:
         sys.exit(1)

@@ -16,7 +16,8 @@
 //! The return mapping is implicit (backward Euler in ξ): one scalar equation in Δλ.
 
 use super::{
-    angle_deg, path_error, root, simulate, ElementPath, Material, Parameter, Quality, Test,
+    angle_deg, path_error, path_residuals, root, simulate, ElementPath, Material, Parameter,
+    Quality, Test,
 };
 use crate::analysis::fit::{fit, Model};
 use crate::analysis::least_squares::{minimise, LeastSquares, Stopping};
@@ -105,10 +106,27 @@ impl Hardening {
     }
 }
 
-/// A material point.
+/// A cone in p–q with one hardening variable, the accumulated plastic shear strain ξ:
+/// its yield strength q_y(p, ξ) (q/p times p + a here, η_o p + K_iso(ξ) in OpenSees'
+/// form) and its dilatancy d(ξ) = −dε_v^p/dε_q^p. Both Drucker–Prager forms are one.
+pub trait Cone: Copy + std::fmt::Debug {
+    fn strength(&self, p: f64, xi: f64) -> f64;
+    fn dilation(&self, xi: f64) -> f64;
+}
+
+impl Cone for Hardening {
+    fn strength(&self, p: f64, xi: f64) -> f64 {
+        self.eta(xi) * (p + self.a)
+    }
+    fn dilation(&self, xi: f64) -> f64 {
+        self.dilatancy(xi)
+    }
+}
+
+/// A material point of a cone law.
 #[derive(Clone, Debug)]
-pub struct Point {
-    pub law: Hardening,
+pub struct Point<L> {
+    pub law: L,
     pub k: f64,
     pub g: f64,
     pub p: f64,
@@ -116,7 +134,7 @@ pub struct Point {
     pub xi: f64,
 }
 
-impl Material for Point {
+impl<L: Cone> Material for Point<L> {
     fn p(&self) -> f64 {
         self.p
     }
@@ -127,37 +145,36 @@ impl Material for Point {
         (self.k, self.g)
     }
     fn update(&mut self, dv: f64, dq: f64) -> Result<(), String> {
-        let (k, g, h) = (self.k, self.g, self.law);
+        let (k, g, l, xi) = (self.k, self.g, self.law, self.xi);
         let p_tr = self.p + k * dv;
         let q_tr = self.q + 3.0 * g * dq;
-        let f_tr = q_tr.abs() - h.eta(self.xi) * (p_tr + h.a);
-        if f_tr <= 0.0 {
+        if q_tr.abs() - l.strength(p_tr, xi) <= 0.0 {
             self.p = p_tr;
             self.q = q_tr;
             return Ok(());
         }
-        let xi = self.xi;
+        // Backward Euler in Δλ = Δε_q^p: q falls by 3G Δλ, p moves by K d Δλ.
         let f = |dl: f64| {
             let x = xi + dl;
-            q_tr.abs() - 3.0 * g * dl - h.eta(x) * (p_tr + k * h.dilatancy(x) * dl + h.a)
+            q_tr.abs() - 3.0 * g * dl - l.strength(p_tr + k * l.dilation(x) * dl, x)
         };
         let hi = q_tr.abs() / (3.0 * g);
         if f(hi) >= 0.0 {
             return Err(format!(
-                "Drucker–Prager: no plastic return from p = {p_tr:.4e}, q = {q_tr:.4e} \
-                 (the stress is beyond the apex, p + a ≤ 0)"
+                "{l:?}: no plastic return from p = {p_tr:.4e}, q = {q_tr:.4e} \
+                 (the stress is beyond the apex of the cone)"
             ));
         }
         let dl = root(&f, 0.0, hi);
         self.q = q_tr.signum() * (q_tr.abs() - 3.0 * g * dl);
-        self.p = p_tr + k * h.dilatancy(xi + dl) * dl;
+        self.p = p_tr + k * l.dilation(xi + dl) * dl;
         self.xi = xi + dl;
         Ok(())
     }
 }
 
 /// The material point at the start of a path, with the state's probed elasticity.
-pub fn start(law: Hardening, path: &ElementPath) -> Result<Point, String> {
+pub fn start<L: Cone>(law: L, path: &ElementPath) -> Result<Point<L>, String> {
     let (k, g) = path.elastic.ok_or_else(|| {
         format!(
             "{}: the state has no probed tangent (the sweep needs [sweep.probe])",
@@ -174,28 +191,9 @@ pub fn start(law: Hardening, path: &ElementPath) -> Result<Point, String> {
     })
 }
 
-/// Residuals of the law on triaxial paths: q/p and ε_v at every row, each relative to
-/// the DEM curve's largest magnitude.
+/// Residuals of the law on the fitted paths (q/p and ε_v or p, `path_residuals`).
 fn residuals(law: Hardening, paths: &[&ElementPath]) -> Vec<f64> {
-    let mut r = Vec::new();
-    for path in paths {
-        let pred = start(law, path).and_then(|m| simulate(m, path));
-        let n = path.len();
-        let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
-        let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
-        let (se, sv) = (scale(&eta), scale(&path.eps_v));
-        match pred {
-            Ok(pr) => {
-                for (i, eta_i) in eta.iter().enumerate().skip(1) {
-                    r.push((pr.q[i] / pr.p[i] - eta_i) / se);
-                    r.push((pr.eps_v[i] - path.eps_v[i]) / sv);
-                }
-            }
-            // A start the law cannot follow is infinitely bad: LM steps back.
-            Err(_) => r.extend(std::iter::repeat_n(f64::INFINITY, 2 * (n - 1))),
-        }
-    }
-    r
+    path_residuals(paths, |path| start(law, path))
 }
 
 /// A calibrated Drucker–Prager set for one class of states (dense or loose).
@@ -215,7 +213,7 @@ pub struct Calibrated {
     pub phi_range: (f64, f64),
     #[serde(skip)]
     pub law: Hardening,
-    /// η of the law at the largest plastic shear of the fitted paths.
+    /// η of the law at the largest shear strain of the fitted triaxial paths.
     #[serde(skip)]
     pub eta_end: f64,
 }
@@ -336,17 +334,25 @@ pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
     Ok((b / m, b_err / m))
 }
 
-/// Calibrates on the triaxial `fitted` paths (one class of states, or one state);
-/// `predicted` are paths it is then run on without refitting. The attraction is the
-/// envelope's through `fitted` unless `attraction` gives it (a, standard error): a set
-/// per state takes its class's, which one path cannot determine.
+/// Calibrates on the `fitted` paths: drained triaxial ones (one class of states, or
+/// one state), with, for a set per state, the state's oedometric path beside them;
+/// `predicted` are paths it is then run on without refitting. The start, the peak test,
+/// the envelope and the reach of ξ_h come from the triaxial paths, which carry the
+/// strength. The attraction is the envelope's through them unless `attraction` gives it
+/// (a, standard error): a set per state takes its class's, which one path cannot
+/// determine.
 pub fn calibrate(
     states: &str,
     fitted: &[&ElementPath],
     predicted: &[&ElementPath],
     attraction: Option<(f64, f64)>,
 ) -> Result<Calibrated, String> {
-    if fitted.is_empty() || fitted.iter().any(|p| p.test != Test::Triaxial) {
+    let triaxial: Vec<&ElementPath> = fitted
+        .iter()
+        .copied()
+        .filter(|p| p.test == Test::Triaxial)
+        .collect();
+    if triaxial.is_empty() {
         return Err(format!(
             "Drucker–Prager ({states}): needs drained triaxial paths, got {:?}",
             fitted.iter().map(|p| &p.label).collect::<Vec<_>>()
@@ -354,12 +360,12 @@ pub fn calibrate(
     }
     let (a, a_err) = match attraction {
         Some(a) => a,
-        None => envelope(fitted)?,
+        None => envelope(&triaxial)?,
     };
     // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
     // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
     // shear strain, r_s ≥ 0) kept.
-    let reach = fitted
+    let reach = triaxial
         .iter()
         .map(|p| p.eps_q.last().copied().unwrap_or(0.0))
         .fold(0.0, f64::max);
@@ -367,7 +373,7 @@ pub fn calibrate(
     // scale trading off against each other: there η_p = η_cs, one parameter less.
     // The reduced law is tried too when the curves peak, and the full one when they do
     // not: the best valid optimum of all starts is kept.
-    let first = has_peak(fitted);
+    let first = has_peak(&triaxial);
     let starts: Vec<(bool, f64)> = [first, !first]
         .into_iter()
         .flat_map(|peaked| [1.0, 0.3, 3.0].map(|scale| (peaked, scale)))
@@ -377,7 +383,7 @@ pub fn calibrate(
     let runs: Vec<Result<LeastSquares, String>> = starts
         .par_iter()
         .map(|&(peaked, scale)| {
-            let mut start = guess(fitted, a, peaked);
+            let mut start = guess(&triaxial, a, peaked);
             start.xi_h *= scale;
             // The law's parameters as LM's vector and back: without a peak η_p = η_cs.
             let shrink = |v: Vec<f64>| -> Vec<f64> {
@@ -508,14 +514,10 @@ pub fn calibrate(
         "stress",
         "attraction c cot φ_cs of the critical envelope q = η_cs (p + a)",
     )]);
-    let reached = fitted
-        .iter()
-        .map(|p| p.eps_q.last().copied().unwrap_or(0.0))
-        .fold(0.0, f64::max);
     let derived = vec![
         par(
             "phi_end_deg",
-            angle_deg(law.eta(reached)),
+            angle_deg(law.eta(reach)),
             None,
             "deg",
             "friction angle of the law at the largest shear strain of the fitted paths \
@@ -584,6 +586,6 @@ pub fn calibrate(
         p_range: range(&|p| p.p.clone()),
         phi_range: range(&|p| p.e.iter().map(|e| 1.0 / (1.0 + e)).collect()),
         law,
-        eta_end: law.eta(reached),
+        eta_end: law.eta(reach),
     })
 }

@@ -9,6 +9,7 @@
 
 pub mod cam_clay;
 pub mod drucker_prager;
+pub mod opensees_dp;
 pub mod sanisand;
 
 use serde::Serialize;
@@ -56,6 +57,15 @@ impl ElementPath {
         self.p.is_empty()
     }
 
+    /// The measure compared beside q/p: ε_v where the volume is free (triaxial), p
+    /// where both strains are prescribed.
+    pub fn volumetric(&self) -> &[f64] {
+        match self.test {
+            Test::Triaxial => &self.eps_v,
+            Test::Strain => &self.p,
+        }
+    }
+
     /// Radial stress σ_r = p − q/3.
     pub fn sigma_r(&self, i: usize) -> f64 {
         self.p[i] - self.q[i] / 3.0
@@ -86,6 +96,16 @@ pub struct Prediction {
     pub q: Vec<f64>,
     pub eps_v: Vec<f64>,
     pub eps_q: Vec<f64>,
+}
+
+impl Prediction {
+    /// The counterpart of `ElementPath::volumetric` for a path of `test`.
+    pub fn volumetric(&self, test: Test) -> &[f64] {
+        match test {
+            Test::Triaxial => &self.eps_v,
+            Test::Strain => &self.p,
+        }
+    }
 }
 
 /// Substeps per DEM row: a row is ~1e-3 of axial strain on the triaxial paths; four
@@ -188,10 +208,7 @@ pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
     let eta = |p: &[f64], q: &[f64], i: usize| q[i] / p[i];
     let dem_eta: Vec<f64> = (0..n).map(|i| eta(&path.p, &path.q, i)).collect();
     let fem_eta: Vec<f64> = (0..n).map(|i| eta(&pred.p, &pred.q, i)).collect();
-    let (dem_v, fem_v): (Vec<f64>, Vec<f64>) = match path.test {
-        Test::Triaxial => (path.eps_v[..n].to_vec(), pred.eps_v[..n].to_vec()),
-        Test::Strain => (path.p[..n].to_vec(), pred.p[..n].to_vec()),
-    };
+    let (dem_v, fem_v) = (&path.volumetric()[..n], &pred.volumetric(path.test)[..n]);
     let peak = (0..n)
         .max_by(|&a, &b| dem_eta[a].total_cmp(&dem_eta[b]))
         .unwrap_or(0);
@@ -208,12 +225,42 @@ pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
     PathError {
         path: path.label.clone(),
         stress_ratio_rms: rms(&dem_eta, &fem_eta),
-        volumetric_rms: rms(&dem_v, &fem_v),
+        volumetric_rms: rms(dem_v, fem_v),
         stress_ratio_to_peak: worst(&dem_eta, &fem_eta, peak),
         stress_ratio_end: worst(&dem_eta, &fem_eta, n - 1),
-        volumetric_to_peak: worst(&dem_v, &fem_v, peak),
-        volumetric_end: worst(&dem_v, &fem_v, n - 1),
+        volumetric_to_peak: worst(dem_v, fem_v, peak),
+        volumetric_end: worst(dem_v, fem_v, n - 1),
     }
+}
+
+/// Residuals of a law on paths, each started by `start`: q/p and the second measure
+/// (`ElementPath::volumetric`) at every row after the first, each relative to the DEM
+/// curve's largest magnitude, as `path_error` measures them. A path the law cannot
+/// follow gives infinite residuals, from which LM steps back.
+pub fn path_residuals<M: Material>(
+    paths: &[&ElementPath],
+    start: impl Fn(&ElementPath) -> Result<M, String>,
+) -> Vec<f64> {
+    let mut r = Vec::new();
+    for path in paths {
+        let pred = start(path).and_then(|m| simulate(m, path));
+        let n = path.len();
+        let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
+        let dem_v = path.volumetric();
+        let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
+        let (se, sv) = (scale(&eta), scale(dem_v));
+        match pred {
+            Ok(pr) => {
+                let v = pr.volumetric(path.test);
+                for (i, eta_i) in eta.iter().enumerate().skip(1) {
+                    r.push((pr.q[i] / pr.p[i] - eta_i) / se);
+                    r.push((v[i] - dem_v[i]) / sv);
+                }
+            }
+            Err(_) => r.extend(std::iter::repeat_n(f64::INFINITY, 2 * (n - 1))),
+        }
+    }
+    r
 }
 
 /// A calibrated parameter: value, one standard error (None: taken from another fit or

@@ -5,7 +5,8 @@
 use super::runner::StateResult;
 use super::sweep::{path_name, StateSpec, SweepScene};
 use crate::analysis::calibrate::{
-    cam_clay, drucker_prager, sanisand, simulate, young_poisson, ElementPath, Prediction, Test,
+    cam_clay, drucker_prager, opensees_dp, sanisand, simulate, young_poisson, ElementPath,
+    Prediction, Test,
 };
 use crate::driver::experiment::Row;
 use crate::outputs::Table;
@@ -19,12 +20,17 @@ pub struct Calibration {
     /// One set per class of states (dense: frictionless preparation; loose:
     /// `sweep.loose`), fitted to its drained triaxial paths.
     pub drucker_prager: Vec<drucker_prager::Calibrated>,
-    /// One set per state, fitted to the state's own triaxial path with its class's
-    /// attraction, predicting the state's oedometric paths: the plastic parameters as
-    /// functions of the state (p, φ), as the elasticity already is (the probed K and G),
-    /// where one set per class cannot follow the peak and the dilatancy over a decade
-    /// of p (Bolton 1986: both fall with ln p at a given density).
+    /// One set per state, fitted to the state's own triaxial path and its furthest
+    /// oedometric path together (the laboratory's pair of tests) with its class's
+    /// attraction: the plastic parameters as functions of the state (p, φ), as the
+    /// elasticity already is (the probed K and G), where one set per class cannot
+    /// follow the peak and the dilatancy over a decade of p (Bolton 1986: both fall
+    /// with ln p at a given density). The sets per class predict the oedometers.
     pub drucker_prager_states: Vec<drucker_prager::Calibrated>,
+    /// OpenSees' `nDMaterial DruckerPrager` fitted in its own parameters to each
+    /// state's triaxial path (it hardens in cohesion and dilates at a constant rate, so
+    /// grainlaw's law does not translate into it): what `opensees/` writes per state.
+    pub opensees_drucker_prager: Vec<opensees_dp::Calibrated>,
     pub modified_cam_clay: Option<cam_clay::Calibrated>,
     /// One set for the loose and dense states together, fitted to every triaxial path,
     /// predicting the oedometric paths.
@@ -114,8 +120,8 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
     // The three laws (and Drucker–Prager's classes and states) are fitted
     // independently, each by LM over whole paths (seconds to tens of seconds): on the
     // pool side by side, their results kept in this order. Drucker–Prager per class on
-    // the class's triaxial paths, per state on the state's own path with the class's
-    // attraction.
+    // the class's triaxial paths, per state on the state's own triaxial and oedometric
+    // paths with the class's attraction.
     let drucker_prager = || -> Vec<Result<drucker_prager::Calibrated, String>> {
         [(false, "dense"), (true, "loose")]
             .par_iter()
@@ -132,7 +138,13 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
             })
             .collect()
     };
-    let drucker_prager_states = || -> Vec<Result<drucker_prager::Calibrated, String>> {
+    // Per state: grainlaw's set, then OpenSees' DruckerPrager fitted from it to the
+    // state's triaxial path (on the pool beside the other laws' fits).
+    type StateSets = (
+        drucker_prager::Calibrated,
+        Result<opensees_dp::Calibrated, String>,
+    );
+    let drucker_prager_states = || -> Vec<Result<StateSets, String>> {
         let triaxial: Vec<&ElementPath> = paths
             .iter()
             .filter(|(_, k, _)| *k == LoadPath::Triaxial)
@@ -144,12 +156,30 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
         triaxial
             .par_iter()
             .map(|path| {
-                let oedometric: Vec<&ElementPath> = of(path.loose, LoadPath::Oedometric)
+                let mut oedometric: Vec<&ElementPath> = of(path.loose, LoadPath::Oedometric)
                     .into_iter()
                     .filter(|p| p.state == path.state)
                     .collect();
+                // The state's furthest oedometric path joins the fit; the shorter ones
+                // start as it does (same state, same control) and are run as predicted.
+                let furthest = (0..oedometric.len()).max_by(|&i, &j| {
+                    let end = |k: usize| oedometric[k].eps_a.last().copied().unwrap_or(0.0);
+                    end(i).total_cmp(&end(j))
+                });
+                let mut fitted = vec![*path];
+                fitted.extend(furthest.map(|k| oedometric.remove(k)));
                 let attraction = envelopes[usize::from(path.loose)].clone()?;
-                drucker_prager::calibrate(&path.state, &[path], &oedometric, Some(attraction))
+                let set =
+                    drucker_prager::calibrate(&path.state, &fitted, &oedometric, Some(attraction))?;
+                let shear = path.elastic.map_or(0.0, |(_, g)| g);
+                let opensees = opensees_dp::calibrate(
+                    &set.states,
+                    path,
+                    &set.law,
+                    set.law.a,
+                    opensees_dp::REGULARISATION * shear,
+                );
+                Ok((set, opensees))
             })
             .collect()
     };
@@ -209,7 +239,13 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
     }
     for c in dp_states {
         match c {
-            Ok(c) => out.drucker_prager_states.push(c),
+            Ok((c, opensees)) => {
+                out.drucker_prager_states.push(c);
+                match opensees {
+                    Ok(o) => out.opensees_drucker_prager.push(o),
+                    Err(e) => out.errors.push(e),
+                }
+            }
             Err(e) => out.errors.push(e),
         }
     }
@@ -241,6 +277,15 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
         {
             if let Ok(pr) = drucker_prager::start(dp.law, &path).and_then(|m| simulate(m, &path)) {
                 preds.push(("drucker_prager_state", pr));
+            }
+        }
+        if let Some(set) = out
+            .opensees_drucker_prager
+            .iter()
+            .find(|c| c.states == path.state)
+        {
+            if let Ok(pr) = drucker_prager::start(set.law, &path).and_then(|m| simulate(m, &path)) {
+                preds.push(("opensees_drucker_prager", pr));
             }
         }
         if let Some(law) = out.modified_cam_clay.as_ref().and_then(|c| c.law) {

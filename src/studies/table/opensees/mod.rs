@@ -11,7 +11,10 @@
 //! end of the DEM paths (η_end: the asymptote η_cs is an extrapolation when the
 //! softening is slower than the paths) and no dilatancy. A negative attraction (the
 //! critical friction growing with p) has no OpenSees counterpart: σ_Y = 0 then, and the
-//! snippet says so.
+//! snippet says so. `drucker_prager_states` is the same material fitted per state in
+//! its own parameters (`calibrate::opensees_dp`: cohesion hardening, constant
+//! dilatancy), which follows the DEM within a few per cent where the translation above
+//! cannot.
 //!
 //! OpenSees' `ManzariDafalias` (Ghofrani & Arduino) integrates the tensor equations of
 //! Dafalias & Manzari (2004) that `calibrate::sanisand` writes for triaxial states, with
@@ -53,6 +56,7 @@
 
 use super::calibration::Calibration;
 use crate::analysis::calibrate::cam_clay::{self, CamClay};
+use crate::analysis::calibrate::opensees_dp::{self, REGULARISATION};
 use crate::analysis::calibrate::sanisand::{self, Sanisand};
 use crate::analysis::calibrate::{ElementPath, Material as _, Test};
 use crate::outputs::atomically;
@@ -60,12 +64,6 @@ use serde::Serialize;
 use std::path::Path;
 
 const TRIAXIAL: &str = include_str!("triaxial.py");
-
-/// Linear hardening H = 1e-4 G: perfectly plastic, OpenSees' Newton tangent of the
-/// element under lateral load control turns singular at the limit (measured: the
-/// one-element test stopped at ε_a = 0.007–0.03); this keeps it regular and raises q/p
-/// by less than 0.2 % over the paths.
-const REGULARISATION: f64 = 1e-4;
 
 #[derive(Serialize, Default)]
 struct Material {
@@ -78,8 +76,8 @@ struct Material {
     /// SANISAND: the state's void ratio, set after the elastic confinement.
     #[serde(skip_serializing_if = "Option::is_none")]
     e_init: Option<f64>,
-    /// Modified Cam-Clay: the state's deviatoric stress (the confinement is the DEM's
-    /// initial stress, not isotropic), p_c over the yield stress through it, and
+    /// Modified Cam-Clay and the DruckerPrager per state: the state's deviatoric stress
+    /// (the confinement is the DEM's initial stress, not isotropic); Cam-Clay: p_c over the yield stress through it, and
     /// whether BoundingCamClay is Cam-Clay there (normally consolidated).
     #[serde(skip_serializing_if = "Option::is_none")]
     q0: Option<f64>,
@@ -300,8 +298,86 @@ fn write_cam_clay(
     write(&dir.join("modified_cam_clay.py"), &py)
 }
 
+/// The `nDMaterial DruckerPrager` arguments after the tag (K G σ_Y ρ ρ̄ K_∞ K_0 δ₁ δ₂ H
+/// θ density) of a set fitted in OpenSees' own form; density 0 (quasi-static tests).
+fn opensees_drucker_prager(set: &opensees_dp::Calibrated) -> Vec<f64> {
+    vec![
+        set.bulk,
+        set.shear,
+        set.sigma_y,
+        set.rho,
+        set.rho_bar,
+        set.k_inf,
+        set.k0,
+        set.delta1,
+        set.delta2,
+        set.hardening,
+        set.theta,
+        0.0,
+    ]
+}
+
+/// `drucker_prager_states.{tcl,py}`: OpenSees' DruckerPrager fitted per state in its
+/// own parameters, and each state's entry of `materials.json`.
+fn write_drucker_prager_states(
+    sets: &[opensees_dp::Calibrated],
+    dir: &Path,
+    units: &str,
+    materials: &mut Vec<Material>,
+) -> Result<(), String> {
+    let head = format!(
+        "# OpenSees DruckerPrager fitted by grainlaw to each state's DEM drained triaxial\n\
+         # path in its own parameters (isotropic hardening in σ_Y, θ = 1, constant\n\
+         # dilatancy ρ̄); stresses in {units}, tension positive.\n"
+    );
+    let mut tcl = format!(
+        "{head}# nDMaterial DruckerPrager tag K G sigmaY rho rhoBar Kinf Ko delta1 delta2 H theta density\n"
+    );
+    let mut py = format!(
+        "{head}import openseespy.opensees as ops\n\n\n\
+         def define(tag, state):\n    \"\"\"The material of one state.\"\"\"\n    \
+         ops.nDMaterial(\"DruckerPrager\", tag, *STATES[state])\n\n\nSTATES = {{\n"
+    );
+    for (tag, set) in sets.iter().enumerate() {
+        let args = opensees_drucker_prager(set);
+        let list = args.iter().map(|v| format!("{v:.9e}")).collect::<Vec<_>>();
+        let p0 = set.fitted_p0;
+        tcl.push_str(&format!(
+            "# {} (p0 = {p0:.6}; fit: q/p within {:.3}, ε_v within {:.3} of the DEM)\nnDMaterial DruckerPrager {} {}\n",
+            set.path,
+            set.fitted.stress_ratio_end,
+            set.fitted.volumetric_end,
+            tag + 1,
+            list.join(" ")
+        ));
+        py.push_str(&format!(
+            "    \"{}\": ({}),  # p0 = {p0:.6}\n",
+            set.states,
+            list.join(", ")
+        ));
+        let mut material = vec![serde_json::json!("DruckerPrager"), serde_json::json!(1)];
+        material.extend(args.iter().map(|v| serde_json::json!(v)));
+        materials.push(Material {
+            model: "drucker_prager_state".into(),
+            path: set.path.clone(),
+            p0,
+            eta_cs: set.law.eta,
+            material,
+            q0: Some(set.fitted_q0),
+            ..Material::default()
+        });
+    }
+    py.push_str("}\n");
+    write(&dir.join("drucker_prager_states.tcl"), &tcl)?;
+    write(&dir.join("drucker_prager_states.py"), &py)
+}
+
 pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), String> {
-    if c.drucker_prager.is_empty() && c.sanisand.is_none() && c.modified_cam_clay.is_none() {
+    if c.drucker_prager.is_empty()
+        && c.opensees_drucker_prager.is_empty()
+        && c.sanisand.is_none()
+        && c.modified_cam_clay.is_none()
+    {
         return Ok(());
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -382,6 +458,9 @@ pub fn write_opensees(c: &Calibration, dir: &Path, units: &str) -> Result<(), St
             &tcl,
         )?;
         write(&dir.join(format!("drucker_prager_{}.py", set.states)), &py)?;
+    }
+    if !c.opensees_drucker_prager.is_empty() {
+        write_drucker_prager_states(&c.opensees_drucker_prager, dir, units, &mut materials)?;
     }
     if let Some(mcc) = &c.modified_cam_clay {
         match (&mcc.law, &mcc.note) {
