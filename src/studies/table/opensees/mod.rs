@@ -77,8 +77,9 @@ struct Material {
     #[serde(skip_serializing_if = "Option::is_none")]
     e_init: Option<f64>,
     /// Modified Cam-Clay and the DruckerPrager per state: the state's deviatoric stress
-    /// (the confinement is the DEM's initial stress, not isotropic); Cam-Clay: p_c over the yield stress through it, and
-    /// whether BoundingCamClay is Cam-Clay there (normally consolidated).
+    /// (the confinement is the DEM's initial stress, not isotropic); Cam-Clay: p_c over
+    /// the yield stress through it, and whether BoundingCamClay is Cam-Clay there
+    /// (normally consolidated).
     #[serde(skip_serializing_if = "Option::is_none")]
     q0: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
