@@ -27,6 +27,12 @@ impl<L: ContactLaw> System<L> {
             .map(|(pairs, forces)| {
                 let mut acc = Matrix3::zeros();
                 for (pair, f) in pairs.iter().zip(forces) {
+                    // Most pairs of a list are apart and carry no force. Skipping them
+                    // leaves every bit of the sum: subtracting r ⊗ 0 (±0 entries)
+                    // changes neither a non-zero entry nor the +0 the sum starts at.
+                    if f.force == Vector3::zeros() {
+                        continue;
+                    }
                     let (i, j) = (pair.i as usize, pair.j as usize);
                     let r = p.x[i] - p.x[j] - images[pair.shift as usize];
                     let limit = p.radius[i]

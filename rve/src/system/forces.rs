@@ -23,8 +23,10 @@ impl<L: ContactLaw> System<L> {
     /// while evaluating, which adds to every particle in exactly the same order:
     /// bit-identical, one pass fewer.
     pub(super) fn compute_forces(&mut self, dt: f64) {
+        let blocks = self.pairs.len().div_ceil(BLOCK);
         self.block_dissipation
-            .resize(self.pairs.len().div_ceil(BLOCK), Dissipation::default());
+            .resize(blocks, Dissipation::default());
+        self.block_nudged.resize(blocks, false);
         let images = image_vectors(&self.cell);
         let ctx = PairContext {
             law: &self.law,
@@ -51,21 +53,26 @@ impl<L: ContactLaw> System<L> {
             force.fill(Vector3::zeros());
             torque.fill(Vector3::zeros());
             let mut nudged = false;
-            for (((pairs, out), nudge), dis) in self
+            for (((pairs, out), nudge), (dis, block_nudged)) in self
                 .pairs
                 .chunks_mut(BLOCK)
                 .zip(self.pair_force.chunks_mut(BLOCK))
                 .zip(self.pair_nudge.chunks_mut(BLOCK))
-                .zip(&mut self.block_dissipation)
+                .zip(
+                    self.block_dissipation
+                        .iter_mut()
+                        .zip(&mut self.block_nudged),
+                )
             {
                 let mut d = Dissipation::default();
+                let mut in_block = false;
                 for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
                     let outcome = ctx.evaluate(&kin, pair, o, nu, &mut d);
                     if outcome == Outcome::Apart {
                         // Most pairs of a list are apart: nothing to add.
                         continue;
                     }
-                    nudged |= outcome == Outcome::Nudged;
+                    in_block |= outcome == Outcome::Nudged;
                     let (i, j) = (pair.i as usize, pair.j as usize);
                     force[i] += o.force;
                     torque[i] += o.torque_i;
@@ -73,6 +80,8 @@ impl<L: ContactLaw> System<L> {
                     torque[j] += o.torque_j;
                 }
                 *dis = d;
+                *block_nudged = in_block;
+                nudged |= in_block;
             }
             nudged
         } else {
@@ -83,19 +92,23 @@ impl<L: ContactLaw> System<L> {
                 .zip(self.pair_force.par_chunks_mut(chunk))
                 .zip(self.pair_nudge.par_chunks_mut(chunk))
                 .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
-                .map(|(((pairs, out), nudge), dis)| {
+                .zip(self.block_nudged.par_chunks_mut(chunk / BLOCK))
+                .map(|((((pairs, out), nudge), dis), block_nudged)| {
                     let mut nudged = false;
-                    for (((pairs, out), nudge), dis) in pairs
+                    for (((pairs, out), nudge), (dis, block_nudged)) in pairs
                         .chunks_mut(BLOCK)
                         .zip(out.chunks_mut(BLOCK))
                         .zip(nudge.chunks_mut(BLOCK))
-                        .zip(dis)
+                        .zip(dis.iter_mut().zip(block_nudged))
                     {
                         let mut d = Dissipation::default();
+                        let mut in_block = false;
                         for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                            nudged |= ctx.evaluate(&kin, pair, o, nu, &mut d) == Outcome::Nudged;
+                            in_block |= ctx.evaluate(&kin, pair, o, nu, &mut d) == Outcome::Nudged;
                         }
                         *dis = d;
+                        *block_nudged = in_block;
+                        nudged |= in_block;
                     }
                     nudged
                 })
@@ -140,16 +153,24 @@ impl<L: ContactLaw> System<L> {
     }
 
     /// Move the particles by the position corrections of touching/parting pairs, and
-    /// clear them.
+    /// clear them: in pair order, so each particle's corrections add up in the same
+    /// order for any thread count; only the blocks of pairs that set one are read.
     fn apply_nudges(&mut self) {
-        let nudge = &mut self.pair_nudge;
         let p = &mut self.particles;
-        for (pair, nu) in self.pairs.iter().zip(nudge.iter_mut()) {
-            if *nu != Vector3::zeros() {
-                let (i, j) = (pair.i as usize, pair.j as usize);
-                p.x[i] += *nu * p.inv_mass[i];
-                p.x[j] -= *nu * p.inv_mass[j];
-                *nu = Vector3::zeros();
+        for ((pairs, nudge), _) in self
+            .pairs
+            .chunks(BLOCK)
+            .zip(self.pair_nudge.chunks_mut(BLOCK))
+            .zip(&self.block_nudged)
+            .filter(|(_, &nudged)| nudged)
+        {
+            for (pair, nu) in pairs.iter().zip(nudge) {
+                if *nu != Vector3::zeros() {
+                    let (i, j) = (pair.i as usize, pair.j as usize);
+                    p.x[i] += *nu * p.inv_mass[i];
+                    p.x[j] -= *nu * p.inv_mass[j];
+                    *nu = Vector3::zeros();
+                }
             }
         }
     }

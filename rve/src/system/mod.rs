@@ -76,6 +76,8 @@ pub struct System<L: ContactLaw> {
     w_pred: Vec<Vector3<f64>>,
     /// What the contacts dissipated during the last step, per block of pairs.
     block_dissipation: Vec<Dissipation>,
+    /// Whether a pair of the block set a position correction in the last step.
+    block_nudged: Vec<bool>,
     /// What the contacts dissipated since the start.
     dissipated: Dissipation,
     /// Reduced positions and cell at the last build, for the rebuild criterion.
@@ -130,6 +132,7 @@ impl<L: ContactLaw> System<L> {
             v_pred: vec![Vector3::zeros(); n],
             w_pred: vec![Vector3::zeros(); n],
             block_dissipation: Vec::new(),
+            block_nudged: Vec::new(),
             dissipated: Dissipation::default(),
             s_at_build: Vec::new(),
             h_at_build_inv: Matrix3::identity(),
