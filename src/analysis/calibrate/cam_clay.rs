@@ -15,7 +15,9 @@
 //! e–ln p over the whole branches), M by Levenberg–Marquardt on the whole drained
 //! triaxial paths, ν from the probes.
 
-use super::{path_error, simulate, ElementPath, Material, Parameter, Quality, Test};
+use super::{
+    path_error, path_residuals, simulate, ElementPath, Material, Parameter, Quality, Test,
+};
 use crate::analysis::least_squares::{least_squares, linear};
 use serde::Serialize;
 
@@ -192,25 +194,9 @@ fn branch(path: &ElementPath, stage: usize) -> (Vec<f64>, Vec<f64>) {
     (path.p[r.clone()].to_vec(), path.e[r].to_vec())
 }
 
-/// Residuals on triaxial paths (q/p and ε_v, relative to the DEM curves' scales).
+/// Residuals on triaxial paths (q/p and ε_v, `path_residuals`).
 fn residuals(law: CamClay, paths: &[&ElementPath]) -> Vec<f64> {
-    let mut r = Vec::new();
-    for path in paths {
-        let n = path.len();
-        let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
-        let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
-        let (se, sv) = (scale(&eta), scale(&path.eps_v));
-        match simulate(law.point(path.e[0], path.p[0], path.q[0]), path) {
-            Ok(pr) => {
-                for (i, eta_i) in eta.iter().enumerate().skip(1) {
-                    r.push((pr.q[i] / pr.p[i] - eta_i) / se);
-                    r.push((pr.eps_v[i] - path.eps_v[i]) / sv);
-                }
-            }
-            Err(_) => r.extend(std::iter::repeat_n(f64::INFINITY, 2 * (n - 1))),
-        }
-    }
-    r
+    path_residuals(paths, |path| Ok(law.point(path.e[0], path.p[0], path.q[0])))
 }
 
 /// Calibrates on `isotropic` loading–unloading paths (those in `normally_consolidated`

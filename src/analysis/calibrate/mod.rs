@@ -12,6 +12,7 @@ pub mod drucker_prager;
 pub mod opensees_dp;
 pub mod sanisand;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Which element test a path is, for the control that replays it.
@@ -236,31 +237,34 @@ pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
 /// Residuals of a law on paths, each started by `start`: q/p and the second measure
 /// (`ElementPath::volumetric`) at every row after the first, each relative to the DEM
 /// curve's largest magnitude, as `path_error` measures them. A path the law cannot
-/// follow gives infinite residuals, from which LM steps back.
+/// follow gives infinite residuals, from which LM steps back. The paths run in
+/// parallel; rayon keeps their order, so the vector is the same on any number of
+/// threads.
 pub fn path_residuals<M: Material>(
     paths: &[&ElementPath],
-    start: impl Fn(&ElementPath) -> Result<M, String>,
+    start: impl Fn(&ElementPath) -> Result<M, String> + Sync,
 ) -> Vec<f64> {
-    let mut r = Vec::new();
-    for path in paths {
-        let pred = start(path).and_then(|m| simulate(m, path));
-        let n = path.len();
-        let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
-        let dem_v = path.volumetric();
-        let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
-        let (se, sv) = (scale(&eta), scale(dem_v));
-        match pred {
-            Ok(pr) => {
-                let v = pr.volumetric(path.test);
-                for (i, eta_i) in eta.iter().enumerate().skip(1) {
-                    r.push((pr.q[i] / pr.p[i] - eta_i) / se);
-                    r.push((v[i] - dem_v[i]) / sv);
+    let per_path: Vec<Vec<f64>> = paths
+        .par_iter()
+        .map(|path| {
+            let pred = start(path).and_then(|m| simulate(m, path));
+            let n = path.len();
+            let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
+            let dem_v = path.volumetric();
+            let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
+            let (se, sv) = (scale(&eta), scale(dem_v));
+            match pred {
+                Ok(pr) => {
+                    let v = pr.volumetric(path.test);
+                    (1..n)
+                        .flat_map(|i| [(pr.q[i] / pr.p[i] - eta[i]) / se, (v[i] - dem_v[i]) / sv])
+                        .collect()
                 }
+                Err(_) => vec![f64::INFINITY; 2 * (n - 1)],
             }
-            Err(_) => r.extend(std::iter::repeat_n(f64::INFINITY, 2 * (n - 1))),
-        }
-    }
-    r
+        })
+        .collect();
+    per_path.concat()
 }
 
 /// A calibrated parameter: value, one standard error (None: taken from another fit or

@@ -47,9 +47,10 @@
 //! alone were 1–20 % off); what a sweep cannot read (no peak, no phase transformation)
 //! starts from DM04's Toyoura values. The notes say which.
 
-use super::{path_error, simulate, ElementPath, Material, Parameter, Quality, Test};
+use super::{
+    path_error, path_residuals, simulate, ElementPath, Material, Parameter, Quality, Test,
+};
 use crate::analysis::least_squares::{least_squares, linear, minimise, LeastSquares, Stopping};
-use rayon::prelude::*;
 use serde::Serialize;
 
 /// √(2/3), the factor between triaxial and tensor invariants.
@@ -342,35 +343,13 @@ fn plastic_strains(law: &Sanisand, path: &ElementPath) -> (Vec<f64>, Vec<f64>) {
     (ev, eq)
 }
 
-/// Residuals on triaxial paths: q/p and ε_v at every row, each relative to the DEM
-/// curve's largest magnitude (as the other laws).
+/// Residuals on triaxial paths: q/p and ε_v at every row (`path_residuals`); a law
+/// outside its valid range follows no path.
 pub(super) fn residuals(law: &Sanisand, paths: &[&ElementPath]) -> Vec<f64> {
-    // Paths in parallel (rayon keeps their order: the residual vector is the same on
-    // any number of threads).
-    let per_path: Vec<Vec<f64>> = paths
-        .par_iter()
-        .map(|path| {
-            let n = path.len();
-            let eta: Vec<f64> = (0..n).map(|i| path.q[i] / path.p[i]).collect();
-            let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-12);
-            let (se, sv) = (scale(&eta), scale(&path.eps_v));
-            let pred = law
-                .validate()
-                .and_then(|_| simulate(law.point(path.e[0], path.p[0], path.q[0]), path));
-            match pred {
-                Ok(pr) => (1..n)
-                    .flat_map(|i| {
-                        [
-                            (pr.q[i] / pr.p[i] - eta[i]) / se,
-                            (pr.eps_v[i] - path.eps_v[i]) / sv,
-                        ]
-                    })
-                    .collect(),
-                Err(_) => vec![f64::INFINITY; 2 * (n - 1)],
-            }
-        })
-        .collect();
-    per_path.concat()
+    path_residuals(paths, |path| {
+        law.validate()
+            .map(|_| law.point(path.e[0], path.p[0], path.q[0]))
+    })
 }
 
 /// Least squares through the origin y = k x (faer, with its standard error).
