@@ -16,7 +16,8 @@ cargo test --release --workspace 2>&1 | tee "$log" || status=$?
 # The downstream checks, each counted as one test: the elastic table
 # (check_table.py), the calibrated elasto-plastic law (check_plastic.py), the strip
 # footing to failure on it (check_footing.py) and the OpenSees materials written by
-# the table (opensees/triaxial.py, one element).
+# the table (opensees/triaxial.py, one element; --check-dem: the DruckerPrager fitted
+# per state within check 1 of the DEM paths).
 fem_passed=0
 fem_failed=0
 check() {
@@ -34,7 +35,7 @@ if ./target/release/grainlaw table tests/fem/small_sweep.toml --out "$fem" --qui
     check check_table .venv-fem/bin/python tests/fem/check_table.py "$fem"
     check check_plastic .venv-fem/bin/python tests/fem/check_plastic.py "$fem"
     check check_footing .venv-fem/bin/python tests/fem/check_footing.py "$fem"
-    check opensees_triaxial .venv-fem/bin/python "$fem/opensees/triaxial.py"
+    check opensees_triaxial .venv-fem/bin/python "$fem/opensees/triaxial.py" --check-dem
     # The same sweep on a one-node Slurm started here (tests/slurm/run.sh: submitted,
     # one array task cancelled, resumed, merged), byte-identical to the table above;
     # skipped, and said so, where Slurm cannot be started.

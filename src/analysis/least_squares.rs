@@ -225,3 +225,82 @@ pub fn linear(rows: &[Vec<f64>], b: &[f64]) -> Result<LeastSquares, String> {
         start,
     )
 }
+
+/// The norms `minimise_largest` passes through: Σ |r|^k for k = 2 (least squares), 8,
+/// 16, 32. The k-norm's minimiser tends to the Chebyshev one as k grows; each is
+/// started from the one before, because LM on a high power from afar stalls where
+/// |r| < 1 flattens the cost.
+const NORMS: [i32; 4] = [2, 8, 16, 32];
+
+/// What [`minimise_largest`] found.
+pub struct Chebyshev {
+    /// The parameters with the smallest largest |r_i| met on the way (a stage of the
+    /// continuation need not lower it), and that largest |r_i|.
+    pub params: Vec<f64>,
+    pub largest: f64,
+    /// The least-squares stage the continuation started from.
+    pub least_squares: Minimum,
+}
+
+/// Minimises the largest |r_i| (the Chebyshev fit, for a check that bounds every
+/// residual rather than their sum): LM on Σ |r|^k through `NORMS`, each k-norm written
+/// as the sum of squares of |r|^(k/2).
+pub fn minimise_largest(
+    what: &str,
+    residual: &dyn Fn(&[f64]) -> Vec<f64>,
+    start: Vec<f64>,
+    stopping: Stopping,
+) -> Result<Chebyshev, String> {
+    let largest = |p: &[f64]| residual(p).iter().map(|r| r.abs()).fold(0.0, f64::max);
+    let least_squares = minimise(what, residual, start, stopping)?;
+    let mut p = least_squares.params.clone();
+    let mut best = (p.clone(), largest(&p));
+    for k in &NORMS[1..] {
+        let powered = |q: &[f64]| -> Vec<f64> {
+            residual(q)
+                .iter()
+                .map(|r| r.abs().powf(0.5 * *k as f64))
+                .collect()
+        };
+        p = minimise(what, &powered, p, stopping)?.params;
+        let worst = largest(&p);
+        if worst < best.1 {
+            best = (p.clone(), worst);
+        }
+    }
+    Ok(Chebyshev {
+        params: best.0,
+        largest: best.1,
+        least_squares,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The line closest to y = x² on [0, 1] in the largest error is x − 1/8, whose error
+    /// alternates +1/8, −1/8, +1/8 at x = 0, 1/2, 1 (Chebyshev's equioscillation); least
+    /// squares gives x − 0.165 on these 101 points (x − 1/6 on the interval), largest
+    /// error 0.165. The 32-norm's minimiser lies within a few 1e-3 of the Chebyshev line
+    /// (the k-norm's bias falls as 1/k): the tolerance 5e-3 keeps it 8 times closer to
+    /// the Chebyshev line than least squares is.
+    #[test]
+    fn minimise_largest_finds_the_chebyshev_line() {
+        let xs: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
+        let residual = |p: &[f64]| xs.iter().map(|x| p[0] + p[1] * x - x * x).collect();
+        let c = minimise_largest("line", &residual, vec![0.0, 0.5], Stopping::CURVE).unwrap();
+        assert!(
+            (c.params[0] + 0.125).abs() < 5e-3,
+            "intercept {}",
+            c.params[0]
+        );
+        assert!((c.params[1] - 1.0).abs() < 5e-3, "slope {}", c.params[1]);
+        assert!(c.largest < 0.125 + 5e-3, "largest error {}", c.largest);
+        let ls = &c.least_squares.params;
+        assert!(
+            (ls[0] + 0.165).abs() < 1e-9 && (ls[1] - 1.0).abs() < 1e-9,
+            "{ls:?}"
+        );
+    }
+}

@@ -15,7 +15,7 @@
 
 use super::drucker_prager::{self, start, Cone};
 use super::{path_error, path_residuals, simulate, ElementPath, PathError};
-use crate::analysis::least_squares::{minimise, Stopping};
+use crate::analysis::least_squares::{minimise_largest, Stopping};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -27,6 +27,17 @@ pub const REGULARISATION: f64 = 1e-4;
 
 /// 3√(3/2): η_o = S ρ, d = S ρ̄.
 const S: f64 = 3.674_234_614_174_767;
+
+/// The tolerances a FEM user holds the one-element test to (the downstream check 1):
+/// the largest error of q/p and of ε_v, relative to the DEM curve's largest magnitude,
+/// 5 % up to the DEM's peak q/p and 10 % over the whole path. The fit weighs each
+/// residual by the tolerance of its row and minimises the largest (`minimise_largest`),
+/// so that it is judged in the norm it was fitted in (where a set can meet it; see
+/// `calibrate`). Least squares, blind to both, spread one dilatancy rate's error over
+/// the whole path (measured on the CI sweep's p300: 0.072 in ε_v up to the peak by
+/// least squares, 0.046 by the largest-error fit, which is 0.090 over the whole path).
+pub const TO_PEAK: f64 = 0.05;
+pub const WHOLE_PATH: f64 = 0.10;
 
 /// The plastic parameters in the triaxial form (stresses in the scene's units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,6 +76,13 @@ impl Cone for Cohesive {
     }
 }
 
+/// One start's two fits: the largest weighted error and its set, Σ r² of the weighted
+/// least squares and its set.
+struct Fits {
+    largest: (f64, Cohesive),
+    least_squares: (f64, Cohesive),
+}
+
 /// A material point of OpenSees' DruckerPrager.
 pub type Point = drucker_prager::Point<Cohesive>;
 
@@ -95,8 +113,10 @@ pub struct Calibrated {
 }
 
 /// LM's vector, normalised by the state's p₀ and a strain of 1e-3, each non-negative
-/// parameter as a square: v = (η_o, √(K_∞/p₀), √(10⁻³ δ₁), √d); σ_Y = η_o a (the apex
-/// at p = −a) and H are held. On one drained triaxial path p = σ_r + q/3, so
+/// parameter as a square: v = (η_o, √(K_∞/p₀), √(10⁻³ δ₁), asin √(d/η_o)), so that
+/// d = η_o sin² v₃ stays in OpenSees' 0 ≤ d ≤ η_o (a dense state's fit ends on d = η_o,
+/// and a bound the Jacobian's differences step across stops LM there); σ_Y = η_o a
+/// (the apex at p = −a) and H are held. On one drained triaxial path p = σ_r + q/3, so
 /// q = (η_o σ_r + σ_Y + K_iso − σ_Y)/(1 − η_o/3) along the whole path: every
 /// (η_o, σ_Y, K_∞) with the same (η_o σ_r + σ_Y)/(1 − η_o/3) and K_∞/(1 − η_o/3) gives
 /// the same curves (measured: LM stopped at η_o 6–8 % off a synthetic path's at the
@@ -109,7 +129,7 @@ fn from_vec(v: &[f64], p0: f64, a: f64, h: f64) -> Cohesive {
         k_inf: v[1] * v[1] * p0,
         delta1: v[2] * v[2] * 1e3,
         h,
-        d: v[3] * v[3],
+        d: v[0] * v[3].sin().powi(2),
     }
 }
 
@@ -117,10 +137,12 @@ fn from_vec(v: &[f64], p0: f64, a: f64, h: f64) -> Cohesive {
 /// attraction a of its class (σ_Y = η_o max(a, 0): OpenSees has no σ_Y < 0, a negative
 /// a puts the apex at p = 0) and its linear hardening H held at `h_min` (OpenSees'
 /// Newton tangent turns singular on a perfectly plastic element under lateral load
-/// control). Started from
-/// the state's own friction-hardening set (first yield η₀, critical η_cs, scale ξ_h,
-/// peak dilatancy d_p), with the friction η_o at three fractions of the DEM's final q/p
-/// and the rest of the strength as cohesion hardening; the best valid optimum kept.
+/// control). Fitted in the largest error weighted by the check's tolerances
+/// (`TO_PEAK`, `WHOLE_PATH`) where a set meets them, by the weighted least squares
+/// otherwise. Started from the state's own friction-hardening set (first yield η₀,
+/// critical η_cs, scale ξ_h, peak dilatancy d_p), with the friction η_o at three
+/// fractions of the DEM's final q/p and the rest of the strength as cohesion
+/// hardening; the best valid optimum kept.
 pub fn calibrate(
     states: &str,
     path: &ElementPath,
@@ -136,15 +158,26 @@ pub fn calibrate(
     let eta_end = path.q[n - 1] / path.p[n - 1];
     let what = format!("OpenSees DruckerPrager ({states})");
     let a = attraction.max(0.0);
-    let residual = |v: &[f64]| {
+    // Rows 1..n, two residuals each (path_residuals' order); the rows up to the DEM's
+    // peak q/p (path_error's `peak`) are held to TO_PEAK, the rest to WHOLE_PATH.
+    let peak = (0..n)
+        .max_by(|&i, &j| (path.q[i] / path.p[i]).total_cmp(&(path.q[j] / path.p[j])))
+        .unwrap_or(0);
+    let weights: Vec<f64> = (1..n)
+        .flat_map(|i| [if i <= peak { TO_PEAK } else { WHOLE_PATH }; 2])
+        .map(|t| 1.0 / t)
+        .collect();
+    let plain = |v: &[f64]| {
         let law = from_vec(v, p0, a, h_min);
         if !law.valid() {
             return vec![f64::INFINITY; 2 * (n - 1)];
         }
         path_residuals(&[path], |p| start(law, p))
     };
+    let residual =
+        |v: &[f64]| -> Vec<f64> { plain(v).iter().zip(&weights).map(|(r, w)| r * w).collect() };
     // The starts are independent LM runs: on the pool, the best kept in their order.
-    let runs: Vec<Result<(f64, Cohesive), String>> = [0.5, 0.75, 0.9]
+    let runs: Vec<Result<Fits, String>> = [0.5, 0.75, 0.9]
         .par_iter()
         .map(|&fraction| {
             let eta = fraction * eta_end;
@@ -153,31 +186,47 @@ pub fn calibrate(
                 eta,
                 (k_inf / p0).sqrt(),
                 (1e-3 / grainlaw.xi_h.max(1e-6)).sqrt(),
-                grainlaw.d_p.clamp(0.01, 0.99 * eta).sqrt(),
+                (grainlaw.d_p / eta).clamp(0.01, 0.99).sqrt().asin(),
             ];
-            let m = minimise(&what, &residual, v0, Stopping::PATHS)?;
-            Ok((m.cost, from_vec(&m.params, p0, a, h_min)))
+            let c = minimise_largest(&what, &residual, v0, Stopping::PATHS)?;
+            Ok(Fits {
+                largest: (c.largest, from_vec(&c.params, p0, a, h_min)),
+                least_squares: (
+                    c.least_squares.cost,
+                    from_vec(&c.least_squares.params, p0, a, h_min),
+                ),
+            })
         })
         .collect();
-    let mut best: Option<(f64, Cohesive)> = None;
+    let mut fits = Vec::new();
     let mut failures = Vec::new();
     for run in runs {
         match run {
-            Ok((cost, law)) if law.valid() => {
-                if best.is_none_or(|(c, _)| cost < c) {
-                    best = Some((cost, law));
-                }
-            }
-            Ok((_, law)) => failures.push(format!("an invalid material {law:?}")),
+            Ok(f) => fits.push(f),
             Err(e) => failures.push(e),
         }
     }
-    let (cost, law) = best.ok_or_else(|| {
-        format!(
-            "{what}: no start led to a valid material: {}",
-            failures.join("; ")
-        )
-    })?;
+    let best = |pick: fn(&Fits) -> (f64, Cohesive)| {
+        fits.iter()
+            .map(pick)
+            .filter(|(_, law)| law.valid())
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+    };
+    // Within the check the largest-error fit; where no set of this form meets it (a
+    // state that contracts to the end), least squares: the largest-error fit would
+    // give up strength to narrow a volumetric error it cannot close (measured on the
+    // main job's loose p120: q/p 0.53 off and ε_v 0.53 to the peak, against 0.20 and 0.59).
+    let law = match (best(|f| f.largest), best(|f| f.least_squares)) {
+        (Some((worst, law)), _) if worst <= 1.0 => law,
+        (_, Some((_, law))) => law,
+        (Some((_, law)), None) => law,
+        (None, None) => {
+            return Err(format!(
+                "{what}: no start led to a valid material: {}",
+                failures.join("; ")
+            ))
+        }
+    };
     let pred = simulate(start(law, path)?, path)?;
     Ok(Calibrated {
         states: states.to_string(),
@@ -195,7 +244,10 @@ pub fn calibrate(
         delta2: 0.0,
         hardening: law.h,
         theta: 1.0,
-        rms_residual: (cost / (2 * (n - 1)) as f64).sqrt(),
+        rms_residual: {
+            let r = path_residuals(&[path], |p| start(law, p));
+            (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt()
+        },
         fitted: path_error(path, &pred),
         law,
     })

@@ -2,6 +2,7 @@
 
     python opensees/triaxial.py [--tolerance 0.05] [--md-tolerance 0.10]
                                 [--cc-tolerance 0.05] [--cc-end-tolerance 0.10]
+                                [--check-dem]
 
 Written by `grainlaw table` into OUT/opensees/ beside `materials.json` (the OpenSees
 material of each calibrated law, per state) and read with the DEM curves of
@@ -25,7 +26,9 @@ The checks that fail (exit status 1):
   the same material (the `opensees_drucker_prager_*` columns of the calibration CSV)
   within 1e-8 of the DEM curves' largest magnitudes: both integrate the same backward
   Euler return mapping in four steps per DEM row. Check 1 against the DEM (5 % up to
-  the peak, 10 % at the end) is printed, met or not.
+  the peak, 10 % over the whole path, which the fit minimises the largest weighted
+  error of) is printed, met or not, and asserted with --check-dem (scripts/test.sh on
+  the CI sweep): a constant dilatancy cannot contract, so a loose state misses it.
 - ManzariDafalias (SANISAND): OpenSees integrates the same law as grainlaw's calibration,
   so its q/p and ε_v must follow grainlaw's own prediction (the `sanisand_*` columns of
   the calibration CSV) within --md-tolerance of the DEM curves' largest magnitudes. Not
@@ -51,7 +54,7 @@ The checks that fail (exit status 1):
   the element stays homogeneous with no hourglass mode (OpenSees' SSPbrick sets its
   stabilisation from the material's tangent when it is built, which BoundingCamClay
   leaves at zero).
-The errors against the DEM are reported, not asserted.
+The other errors against the DEM are reported, not asserted.
 """
 import csv
 import json
@@ -185,6 +188,7 @@ def main():
     arg = lambda name, default: float(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else default
     tol, md_tol = arg("--tolerance", 0.05), arg("--md-tolerance", 0.10)
     cc_tol, cc_end_tol = arg("--cc-tolerance", 0.05), arg("--cc-end-tolerance", 0.10)
+    check_dem = "--check-dem" in sys.argv
     materials = json.loads((HERE / "materials.json").read_text())
     failed = []
     for m in materials:
@@ -244,6 +248,8 @@ def main():
                   f"{'met' if met else 'NOT met'}")
             if not max(own) <= VERIFY:
                 failed.append(f"{m['path']} (DruckerPrager off grainlaw's replay by {max(own):.2e})")
+            if check_dem and not met:
+                failed.append(f"{m['path']} (DruckerPrager per state misses check 1 against the DEM)")
         else:
             print(f"{line} (η_cs {m['eta_cs']:.4f})")
             if not abs(end - m["eta_cs"]) <= tol * m["eta_cs"]:
@@ -255,7 +261,8 @@ def main():
     held = [m for m in materials if m["model"] == "modified_cam_clay" and m["normally_consolidated"]]
     done = [text for key, text in (
         ("drucker", "every DruckerPrager carries its critical stress ratio, and every one fitted "
-                    "per state follows grainlaw's replay of it"),
+                    "per state follows grainlaw's replay of it"
+                    + (" and the DEM within check 1" if check_dem else "")),
         ("sanisand", "every ManzariDafalias follows grainlaw's SANISAND"),
         ("modified", f"the BoundingCamClay of the {len(held)} normally consolidated states "
                      "follows grainlaw's Cam-Clay" if held else
