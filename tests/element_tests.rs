@@ -200,6 +200,12 @@ fn servo_reaches_a_stress_step_without_overshoot() {
 /// a factor 3 apart), so both paths are compared in static equilibrium: four steps of
 /// volumetric strain 0.002 each followed by a relaxation at fixed cell, N = 1000; the
 /// oedometric states are interpolated in φ between the isotropic ones.
+///
+/// Uncertain: the 5 % holds on this packing (0.5–3.3 %), not on others. Measured with
+/// the servo's last bits changed (session 12, BENCHMARKS.md): 3.0–9.4 % on this seed's
+/// other realisation, 21.6 % and 17.6 % on seeds 12 and 14, and on seed 13 the isotropic
+/// p fell in a relaxation. The test therefore guards this realisation's dynamics more
+/// than Kumar et al.'s agreement, and is to be restated over several packings.
 #[test]
 fn frictionless_packing_near_jamming_isotropic_and_oedometric_agree() {
     let state = prepare(10.0, 1000);
