@@ -226,11 +226,11 @@ pub fn linear(rows: &[Vec<f64>], b: &[f64]) -> Result<LeastSquares, String> {
     )
 }
 
-/// The norms `minimise_largest` passes through: Σ |r|^k for k = 2 (least squares), 8,
-/// 16, 32. The k-norm's minimiser tends to the Chebyshev one as k grows; each is
+/// The norms `minimise_largest` passes through after least squares: Σ |r|^k for
+/// k = 8, 16, 32. The k-norm's minimiser tends to the Chebyshev one as k grows; each is
 /// started from the one before, because LM on a high power from afar stalls where
 /// |r| < 1 flattens the cost.
-const NORMS: [i32; 4] = [2, 8, 16, 32];
+const NORMS: [f64; 3] = [8.0, 16.0, 32.0];
 
 /// What [`minimise_largest`] found.
 pub struct Chebyshev {
@@ -243,8 +243,8 @@ pub struct Chebyshev {
 }
 
 /// Minimises the largest |r_i| (the Chebyshev fit, for a check that bounds every
-/// residual rather than their sum): LM on Σ |r|^k through `NORMS`, each k-norm written
-/// as the sum of squares of |r|^(k/2).
+/// residual rather than their sum): LM on Σ r², then on Σ |r|^k through `NORMS`, each
+/// k-norm written as the sum of squares of |r|^(k/2).
 pub fn minimise_largest(
     what: &str,
     residual: &dyn Fn(&[f64]) -> Vec<f64>,
@@ -255,13 +255,9 @@ pub fn minimise_largest(
     let least_squares = minimise(what, residual, start, stopping)?;
     let mut p = least_squares.params.clone();
     let mut best = (p.clone(), largest(&p));
-    for k in &NORMS[1..] {
-        let powered = |q: &[f64]| -> Vec<f64> {
-            residual(q)
-                .iter()
-                .map(|r| r.abs().powf(0.5 * *k as f64))
-                .collect()
-        };
+    for k in NORMS {
+        let powered =
+            |q: &[f64]| -> Vec<f64> { residual(q).iter().map(|r| r.abs().powf(0.5 * k)).collect() };
         p = minimise(what, &powered, p, stopping)?.params;
         let worst = largest(&p);
         if worst < best.1 {

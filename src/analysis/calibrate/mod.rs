@@ -204,15 +204,21 @@ pub struct PathError {
     pub volumetric_rms: f64,
 }
 
+/// The row of the DEM's peak q/p among the first `n`: where the errors "to the peak"
+/// of `path_error` end (and the fits that weigh the rows by check 1 switch tolerance).
+pub fn peak_row(path: &ElementPath, n: usize) -> usize {
+    (0..n)
+        .max_by(|&a, &b| (path.q[a] / path.p[a]).total_cmp(&(path.q[b] / path.p[b])))
+        .unwrap_or(0)
+}
+
 pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
     let n = path.len().min(pred.p.len());
     let eta = |p: &[f64], q: &[f64], i: usize| q[i] / p[i];
     let dem_eta: Vec<f64> = (0..n).map(|i| eta(&path.p, &path.q, i)).collect();
     let fem_eta: Vec<f64> = (0..n).map(|i| eta(&pred.p, &pred.q, i)).collect();
     let (dem_v, fem_v) = (&path.volumetric()[..n], &pred.volumetric(path.test)[..n]);
-    let peak = (0..n)
-        .max_by(|&a, &b| dem_eta[a].total_cmp(&dem_eta[b]))
-        .unwrap_or(0);
+    let peak = peak_row(path, n);
     let worst = |a: &[f64], b: &[f64], upto: usize| {
         let scale = a.iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-300);
         (0..=upto.min(n - 1))

@@ -14,7 +14,7 @@
 //! (0 ≤ ρ̄ ≤ ρ: 0 ≤ d ≤ η_o). Its elasticity is the state's probed K and G. Here K_0 = 0.
 
 use super::drucker_prager::{self, start, Cone};
-use super::{path_error, path_residuals, simulate, ElementPath, PathError};
+use super::{path_error, path_residuals, peak_row, simulate, ElementPath, PathError};
 use crate::analysis::least_squares::{minimise_largest, Stopping};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -159,10 +159,8 @@ pub fn calibrate(
     let what = format!("OpenSees DruckerPrager ({states})");
     let a = attraction.max(0.0);
     // Rows 1..n, two residuals each (path_residuals' order); the rows up to the DEM's
-    // peak q/p (path_error's `peak`) are held to TO_PEAK, the rest to WHOLE_PATH.
-    let peak = (0..n)
-        .max_by(|&i, &j| (path.q[i] / path.p[i]).total_cmp(&(path.q[j] / path.p[j])))
-        .unwrap_or(0);
+    // peak q/p are held to TO_PEAK, the rest to WHOLE_PATH.
+    let peak = peak_row(path, n);
     let weights: Vec<f64> = (1..n)
         .flat_map(|i| [if i <= peak { TO_PEAK } else { WHOLE_PATH }; 2])
         .map(|t| 1.0 / t)
