@@ -17,7 +17,8 @@ cargo test --release --workspace 2>&1 | tee "$log" || status=$?
 # (check_table.py), the calibrated elasto-plastic law (check_plastic.py), the strip
 # footing to failure on it (check_footing.py) and the OpenSees materials written by
 # the table (opensees/triaxial.py, one element; --check-dem: the DruckerPrager fitted
-# per state within check 1 of the DEM paths).
+# per state within check 1 of the DEM paths in q/p; its ε_v, which one constant
+# dilatancy cannot follow, is reported).
 fem_passed=0
 fem_failed=0
 check() {

@@ -16,11 +16,11 @@
 //! The return mapping is implicit (backward Euler in ξ): one scalar equation in Δλ.
 
 use super::{
-    angle_deg, path_error, path_residuals, root, simulate, ElementPath, Material, Parameter,
-    Quality, Test,
+    angle_deg, check_weights, path_error, path_residuals, root, simulate, ElementPath, Material,
+    Parameter, Quality, Test,
 };
 use crate::analysis::fit::{fit, Model};
-use crate::analysis::least_squares::{minimise, LeastSquares, Stopping};
+use crate::analysis::least_squares::{minimise, minimise_largest, LeastSquares, Stopping};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -334,6 +334,90 @@ pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
     Ok((b / m, b_err / m))
 }
 
+/// LM's vector for a law: without a peak η_p = η_cs is dropped (one parameter less),
+/// and LM runs on t with r_s = t² and on ±ξ_h, so that the bounds r_s ≥ 0 (a curve
+/// still rising at its end has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
+fn to_lm(law: Hardening, peaked: bool) -> Vec<f64> {
+    let mut v = law.to_vec();
+    v[4] = v[4].max(0.0).sqrt();
+    if !peaked {
+        v.remove(1);
+    }
+    v
+}
+
+/// The law of LM's vector (`to_lm`).
+fn from_lm(v: &[f64], peaked: bool, a: f64) -> Hardening {
+    let mut full = widen(v, peaked);
+    full[3] = full[3].abs();
+    full[4] *= full[4];
+    Hardening::from_vec(&full, a)
+}
+
+/// The law's own parameters from LM's reduced vector (η_p = η_cs without a peak).
+fn widen(v: &[f64], peaked: bool) -> Vec<f64> {
+    let mut full = v.to_vec();
+    if !peaked {
+        full.insert(1, v[1]);
+    }
+    full
+}
+
+/// The fit's statistics at `law`, in the law's own parameters (r_s, not t): at the
+/// bound r_s = 0, where a class without softening puts its optimum, ∂r/∂t = 2t ∂r/∂r_s
+/// vanishes, JᵀJ in t is singular and the fit, a valid law, would be refused.
+fn statistics_at(
+    what: &str,
+    law: Hardening,
+    peaked: bool,
+    fitted: &[&ElementPath],
+) -> Result<LeastSquares, String> {
+    let mut v = law.to_vec();
+    if !peaked {
+        v.remove(1);
+    }
+    let a = law.a;
+    let at = minimise(
+        what,
+        &|v| residuals(Hardening::from_vec(&widen(v, peaked), a), fitted),
+        v,
+        Stopping {
+            max_iterations: 0,
+            ..Stopping::PATHS
+        },
+    )?;
+    let mut ls = at.statistics(what)?;
+    ls.params = widen(&ls.params, peaked);
+    ls.uncertainty = widen(&ls.uncertainty, peaked);
+    Ok(ls)
+}
+
+/// Whether a fitted law is one: η_cs > 0, 0 < ξ_h below the paths' largest shear
+/// strain `reach`, r_s ≥ 0; and, with a peak, one whose softening acts within the
+/// paths. A peak whose softening does not (r_s ξ ≪ 1 at their largest shear) is seen
+/// only through (η_p − η_cs) r_s, a linear drift of η: η_cs is then any value along
+/// that valley (LM stops anywhere on it), and the curves are the reduced law's, which
+/// the other variant fits. Kept when the paths see at least a tenth of the drop to η_cs
+/// (1 − e^(−r_s ξ) ≥ 0.1).
+fn admissible(law: Hardening, peaked: bool, reach: f64) -> Result<(), String> {
+    if !(law.eta_cs > 0.0 && law.xi_h > 0.0 && law.xi_h < reach && law.r_s >= 0.0) {
+        return Err(format!(
+            "η_cs = {:.4}, ξ_h = {:.4e}, r_s = {:.4e} (valid: η_cs > 0, 0 < ξ_h < \
+             {reach:.3e}, r_s ≥ 0)",
+            law.eta_cs, law.xi_h, law.r_s
+        ));
+    }
+    let softened = 1.0 - (-law.r_s * reach).exp();
+    if peaked && softened < 0.1 {
+        return Err(format!(
+            "r_s = {:.4e}, the paths see {softened:.1e} of the softening (needed: 0.1): \
+             η_cs = {:.4} is not determined",
+            law.r_s, law.eta_cs
+        ));
+    }
+    Ok(())
+}
+
 /// Calibrates on the `fitted` paths: drained triaxial ones (one class of states, or
 /// one state), with, for a set per state, the state's oedometric path beside them;
 /// `predicted` are paths it is then run on without refitting. The start, the peak test,
@@ -380,108 +464,77 @@ pub fn calibrate(
         .collect();
     let what = format!("Drucker–Prager ({states})");
     // Each start's LM is independent (and costs seconds): on the pool, in order.
-    let runs: Vec<Result<LeastSquares, String>> = starts
+    let runs: Vec<Result<(LeastSquares, bool), String>> = starts
         .par_iter()
         .map(|&(peaked, scale)| {
             let mut start = guess(&triaxial, a, peaked);
             start.xi_h *= scale;
-            // The law's parameters as LM's vector and back: without a peak η_p = η_cs.
-            let shrink = |v: Vec<f64>| -> Vec<f64> {
-                let mut v = v;
-                if !peaked {
-                    v.remove(1);
-                }
-                v
-            };
-            let widen = |v: &[f64]| -> Vec<f64> {
-                let mut full = v.to_vec();
-                if !peaked {
-                    full.insert(1, v[1]);
-                }
-                full
-            };
-            // LM runs on t with r_s = t² and on ±ξ_h: the bounds r_s ≥ 0 (a curve still
-            // rising at its end has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
-            let expand = |v: &[f64]| -> Vec<f64> {
-                let mut full = widen(v);
-                full[3] = full[3].abs();
-                full[4] *= full[4];
-                full
-            };
-            let mut v = start.to_vec();
-            v[4] = v[4].max(0.0).sqrt();
+            let v = to_lm(start, peaked);
             let found = minimise(
                 &what,
-                &|v| residuals(Hardening::from_vec(&expand(v), a), fitted),
-                shrink(v),
+                &|v| residuals(from_lm(v, peaked, a), fitted),
+                v,
                 Stopping::PATHS,
             )?;
-            let law = Hardening::from_vec(&expand(&found.params), a);
-            // The standard errors in the law's own parameters (r_s, not t): at the bound
-            // r_s = 0, where a class without softening puts its optimum, ∂r/∂t = 2t ∂r/∂r_s
-            // vanishes, JᵀJ in t is singular and the fit, a valid law, would be refused.
-            let at = minimise(
-                &what,
-                &|v| residuals(Hardening::from_vec(&widen(v), a), fitted),
-                shrink(law.to_vec()),
-                Stopping {
-                    max_iterations: 0,
-                    ..Stopping::PATHS
-                },
-            )?;
-            let mut ls = at
-                .statistics(&what)
+            let law = from_lm(&found.params, peaked, a);
+            let mut ls = statistics_at(&what, law, peaked, fitted)
                 .map_err(|e| format!("{e} from ξ_h = {:.3e} (peak: {peaked})", start.xi_h))?;
             ls.iterations = found.iterations;
-            ls.params = widen(&ls.params);
-            ls.uncertainty = widen(&ls.uncertainty);
-            let valid = law.eta_cs > 0.0 && law.xi_h > 0.0 && law.xi_h < reach && law.r_s >= 0.0;
-            // A peak whose softening does not act within the paths (r_s ξ ≪ 1 at their
-            // largest shear) is seen only through (η_p − η_cs) r_s, a linear drift of η:
-            // η_cs is then any value along that valley (LM stops anywhere on it), and
-            // the curves are the reduced law's, which the other variant fits. Kept when
-            // the paths see at least a tenth of the drop to η_cs (1 − e^(−r_s ξ) ≥ 0.1).
-            let softened = 1.0 - (-law.r_s * reach).exp();
-            let determined = !peaked || softened >= 0.1;
-            if !valid {
-                Err(format!(
-                    "from ξ_h = {:.3e} (peak: {peaked}): η_cs = {:.4}, ξ_h = {:.4e}, \
-                     r_s = {:.4e} (valid: η_cs > 0, 0 < ξ_h < {reach:.3e}, r_s ≥ 0)",
-                    start.xi_h, law.eta_cs, law.xi_h, law.r_s
-                ))
-            } else if !determined {
-                Err(format!(
-                    "from ξ_h = {:.3e} (peak: {peaked}): r_s = {:.4e}, the paths see \
-                     {:.1e} of the softening (needed: 0.1): η_cs = {:.4} is not determined",
-                    start.xi_h, law.r_s, softened, law.eta_cs
-                ))
-            } else {
-                Ok(ls)
-            }
+            admissible(law, peaked, reach)
+                .map_err(|e| format!("from ξ_h = {:.3e} (peak: {peaked}): {e}", start.xi_h))?;
+            Ok((ls, peaked))
         })
         .collect();
-    let mut best: Option<LeastSquares> = None;
+    let mut best: Option<(LeastSquares, bool)> = None;
     let mut failures = Vec::new();
     for run in runs {
         match run {
-            Ok(ls) => {
+            Ok(r) => {
                 if best
                     .as_ref()
-                    .is_none_or(|b| ls.rms_residual < b.rms_residual)
+                    .is_none_or(|b| r.0.rms_residual < b.0.rms_residual)
                 {
-                    best = Some(ls);
+                    best = Some(r);
                 }
             }
             Err(e) => failures.push(e),
         }
     }
-    let ls = best.ok_or_else(|| {
+    let (ls, peaked) = best.ok_or_else(|| {
         format!(
             "Drucker–Prager ({states}): no start led to a valid law: {}",
             failures.join("; ")
         )
     })?;
+    // Judged in the checks' norm: from the least-squares optimum, the largest residual
+    // weighted by the checks' tolerances (`check_weights`) is minimised, and that set
+    // is kept where it meets them and is a law the paths determine; least squares
+    // otherwise, which does not give up the whole path to narrow an error it cannot
+    // close. Least squares spreads the error of one dilatancy scale over every row and
+    // missed the 5 % up to the peak on one N = 500 realisation in three (BENCHMARKS.md,
+    // "Check 1 over realisations").
+    let weights = check_weights(fitted);
+    let weighted = |v: &[f64]| -> Vec<f64> {
+        residuals(from_lm(v, peaked, a), fitted)
+            .iter()
+            .zip(&weights)
+            .map(|(r, w)| r * w)
+            .collect()
+    };
     let law = Hardening::from_vec(&ls.params, a);
+    let chebyshev = minimise_largest(&what, &weighted, to_lm(law, peaked), Stopping::PATHS)
+        .ok()
+        .filter(|c| c.largest <= 1.0)
+        .map(|c| from_lm(&c.params, peaked, a))
+        .filter(|&law| admissible(law, peaked, reach).is_ok());
+    let (ls, law) = match chebyshev {
+        Some(law) => {
+            let mut at = statistics_at(&what, law, peaked, fitted)?;
+            at.iterations = ls.iterations;
+            (at, law)
+        }
+        None => (ls, law),
+    };
     let mut fitted_errors = Vec::new();
     for path in fitted {
         fitted_errors.push(path_error(path, &simulate(start(law, path)?, path)?));

@@ -212,6 +212,36 @@ pub fn peak_row(path: &ElementPath, n: usize) -> usize {
         .unwrap_or(0)
 }
 
+/// The tolerances a FEM user holds a calibrated law to (issue 14's downstream checks):
+/// the largest error of q/p and of ε_v (oedometric: of p), relative to the DEM curve's
+/// largest magnitude, 5 % up to the DEM's peak q/p and 10 % over the rest of a drained
+/// triaxial path (check 1), 5 % along an oedometric one (check 2).
+pub const TO_PEAK: f64 = 0.05;
+pub const WHOLE_PATH: f64 = 0.10;
+
+/// The weights 1/tolerance of `path_residuals`' residuals on `paths` (its order: the
+/// rows after the first, two residuals each): weighted, a residual of 1 is a row on
+/// its tolerance, and the largest weighted residual is at most 1 exactly when every
+/// row meets the checks.
+pub fn check_weights(paths: &[&ElementPath]) -> Vec<f64> {
+    paths
+        .iter()
+        .flat_map(|path| {
+            let n = path.len();
+            let peak = peak_row(path, n);
+            let triaxial = path.test == Test::Triaxial;
+            (1..n).flat_map(move |i| {
+                let t = if triaxial && i > peak {
+                    WHOLE_PATH
+                } else {
+                    TO_PEAK
+                };
+                [1.0 / t; 2]
+            })
+        })
+        .collect()
+}
+
 pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
     let n = path.len().min(pred.p.len());
     let eta = |p: &[f64], q: &[f64], i: usize| q[i] / p[i];

@@ -14,7 +14,7 @@
 //! (0 ≤ ρ̄ ≤ ρ: 0 ≤ d ≤ η_o). Its elasticity is the state's probed K and G. Here K_0 = 0.
 
 use super::drucker_prager::{self, start, Cone};
-use super::{path_error, path_residuals, peak_row, simulate, ElementPath, PathError};
+use super::{check_weights, path_error, path_residuals, simulate, ElementPath, PathError};
 use crate::analysis::least_squares::{minimise_largest, Stopping};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -27,17 +27,6 @@ pub const REGULARISATION: f64 = 1e-4;
 
 /// 3√(3/2): η_o = S ρ, d = S ρ̄.
 const S: f64 = 3.674_234_614_174_767;
-
-/// The tolerances a FEM user holds the one-element test to (the downstream check 1):
-/// the largest error of q/p and of ε_v, relative to the DEM curve's largest magnitude,
-/// 5 % up to the DEM's peak q/p and 10 % over the whole path. The fit weighs each
-/// residual by the tolerance of its row and minimises the largest (`minimise_largest`),
-/// so that it is judged in the norm it was fitted in (where a set can meet it; see
-/// `calibrate`). Least squares, blind to both, spread one dilatancy rate's error over
-/// the whole path (measured on the CI sweep's p300: 0.072 in ε_v up to the peak by
-/// least squares, 0.046 by the largest-error fit, which is 0.090 over the whole path).
-pub const TO_PEAK: f64 = 0.05;
-pub const WHOLE_PATH: f64 = 0.10;
 
 /// The plastic parameters in the triaxial form (stresses in the scene's units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,10 +127,13 @@ fn from_vec(v: &[f64], p0: f64, a: f64, h: f64) -> Cohesive {
 /// a puts the apex at p = 0) and its linear hardening H held at `h_min` (OpenSees'
 /// Newton tangent turns singular on a perfectly plastic element under lateral load
 /// control). Fitted in the largest error weighted by the check's tolerances
-/// (`TO_PEAK`, `WHOLE_PATH`) where a set meets them, by the weighted least squares
-/// otherwise. Started from the state's own friction-hardening set (first yield η₀,
-/// critical η_cs, scale ξ_h, peak dilatancy d_p), with the friction η_o at three
-/// fractions of the DEM's final q/p and the rest of the strength as cohesion
+/// (`check_weights`, `minimise_largest`) where a set meets them, so that it is judged in
+/// the norm it was fitted in, by the weighted least squares otherwise. Least squares
+/// alone spread one dilatancy rate's error over the whole path (measured on the CI
+/// sweep's p300: 0.072 in ε_v up to the peak, against 0.046 by the largest-error fit,
+/// 0.090 over the whole path). Started from the state's own friction-hardening set
+/// (first yield η₀, critical η_cs, scale ξ_h, peak dilatancy d_p), with the friction η_o
+/// at three fractions of the DEM's final q/p and the rest of the strength as cohesion
 /// hardening; the best valid optimum kept.
 pub fn calibrate(
     states: &str,
@@ -158,13 +150,7 @@ pub fn calibrate(
     let eta_end = path.q[n - 1] / path.p[n - 1];
     let what = format!("OpenSees DruckerPrager ({states})");
     let a = attraction.max(0.0);
-    // Rows 1..n, two residuals each (path_residuals' order); the rows up to the DEM's
-    // peak q/p are held to TO_PEAK, the rest to WHOLE_PATH.
-    let peak = peak_row(path, n);
-    let weights: Vec<f64> = (1..n)
-        .flat_map(|i| [if i <= peak { TO_PEAK } else { WHOLE_PATH }; 2])
-        .map(|t| 1.0 / t)
-        .collect();
+    let weights = check_weights(&[path]);
     let plain = |v: &[f64]| {
         let law = from_vec(v, p0, a, h_min);
         if !law.valid() {
