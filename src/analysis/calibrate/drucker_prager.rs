@@ -510,8 +510,9 @@ pub fn calibrate(
     // weighted by the checks' tolerances (`check_weights`) is minimised, and that set
     // is kept where it meets them and is a law the paths determine; least squares
     // otherwise, which does not give up the whole path to narrow an error it cannot
-    // close. Least squares spreads the error of one dilatancy scale over every row and
-    // missed the 5 % up to the peak on one N = 500 realisation in three (BENCHMARKS.md,
+    // close. Least squares spends the hardening and dilatancy scales on the rows after
+    // the peak, where the check is twice as lenient, and missed check 1 on two of five
+    // realisations of the CI sweep; this fit meets it on all five (VALIDATION.md,
     // "Check 1 over realisations").
     let weights = check_weights(fitted);
     let weighted = |v: &[f64]| -> Vec<f64> {
