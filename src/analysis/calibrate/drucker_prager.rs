@@ -16,8 +16,8 @@
 //! The return mapping is implicit (backward Euler in ξ): one scalar equation in Δλ.
 
 use super::{
-    angle_deg, check_weights, path_error, path_residuals, root, simulate, ElementPath, Material,
-    Parameter, Quality, Test,
+    angle_deg, check_weights, path_error, path_residuals, root, simulate, weigh, ElementPath,
+    Material, Parameter, Quality, Test,
 };
 use crate::analysis::fit::{fit, Model};
 use crate::analysis::least_squares::{minimise, minimise_largest, LeastSquares, Stopping};
@@ -340,6 +340,11 @@ pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
 fn to_lm(law: Hardening, peaked: bool) -> Vec<f64> {
     let mut v = law.to_vec();
     v[4] = v[4].max(0.0).sqrt();
+    shrink(v, peaked)
+}
+
+/// The law's own parameters without η_p when the law has no peak (`widen` undoes it).
+fn shrink(mut v: Vec<f64>, peaked: bool) -> Vec<f64> {
     if !peaked {
         v.remove(1);
     }
@@ -372,15 +377,11 @@ fn statistics_at(
     peaked: bool,
     fitted: &[&ElementPath],
 ) -> Result<LeastSquares, String> {
-    let mut v = law.to_vec();
-    if !peaked {
-        v.remove(1);
-    }
     let a = law.a;
     let at = minimise(
         what,
         &|v| residuals(Hardening::from_vec(&widen(v, peaked), a), fitted),
-        v,
+        shrink(law.to_vec(), peaked),
         Stopping {
             max_iterations: 0,
             ..Stopping::PATHS
@@ -515,13 +516,7 @@ pub fn calibrate(
     // realisations of the CI sweep; this fit meets it on all five (VALIDATION.md,
     // "Check 1 over realisations").
     let weights = check_weights(fitted);
-    let weighted = |v: &[f64]| -> Vec<f64> {
-        residuals(from_lm(v, peaked, a), fitted)
-            .iter()
-            .zip(&weights)
-            .map(|(r, w)| r * w)
-            .collect()
-    };
+    let weighted = |v: &[f64]| weigh(residuals(from_lm(v, peaked, a), fitted), &weights);
     let law = Hardening::from_vec(&ls.params, a);
     let chebyshev = minimise_largest(&what, &weighted, to_lm(law, peaked), Stopping::PATHS)
         .ok()

@@ -242,6 +242,11 @@ pub fn check_weights(paths: &[&ElementPath]) -> Vec<f64> {
         .collect()
 }
 
+/// Residuals times their `check_weights`.
+pub fn weigh(residuals: Vec<f64>, weights: &[f64]) -> Vec<f64> {
+    residuals.iter().zip(weights).map(|(r, w)| r * w).collect()
+}
+
 pub fn path_error(path: &ElementPath, pred: &Prediction) -> PathError {
     let n = path.len().min(pred.p.len());
     let eta = |p: &[f64], q: &[f64], i: usize| q[i] / p[i];

@@ -14,7 +14,7 @@
 //! (0 ≤ ρ̄ ≤ ρ: 0 ≤ d ≤ η_o). Its elasticity is the state's probed K and G. Here K_0 = 0.
 
 use super::drucker_prager::{self, start, Cone};
-use super::{check_weights, path_error, path_residuals, simulate, ElementPath, PathError};
+use super::{check_weights, path_error, path_residuals, simulate, weigh, ElementPath, PathError};
 use crate::analysis::least_squares::{minimise_largest, Stopping};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -158,8 +158,7 @@ pub fn calibrate(
         }
         path_residuals(&[path], |p| start(law, p))
     };
-    let residual =
-        |v: &[f64]| -> Vec<f64> { plain(v).iter().zip(&weights).map(|(r, w)| r * w).collect() };
+    let residual = |v: &[f64]| weigh(plain(v), &weights);
     // The starts are independent LM runs: on the pool, the best kept in their order.
     let runs: Vec<Result<Fits, String>> = [0.5, 0.75, 0.9]
         .par_iter()
