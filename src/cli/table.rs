@@ -3,8 +3,8 @@
 use super::failure::{Failure, Kind, OrFail};
 use super::outdir::OutDir;
 use super::slurm::{SlurmArgs, SLURM};
-use crate::studies::plan::{Store, PLAN, TASKS};
-use crate::studies::table::{run_sweep_in, write, Plan, SweepScene};
+use crate::studies::plan::{pool, Store, PLAN, TASKS};
+use crate::studies::table::{run_sweep_in, write, Plan, StateResult, SweepScene};
 use std::path::PathBuf;
 
 /// What a sweep writes into `--out`: an earlier sweep's are removed when one starts
@@ -41,6 +41,20 @@ pub struct TableArgs {
     pub resume: bool,
     #[command(flatten)]
     pub slurm: SlurmArgs,
+}
+
+/// Writes the sweep's outputs on `threads` threads: the laws' calibration, most of the
+/// writing's time, fits its sets side by side on the pool, and `--threads` bounds it as
+/// it bounds the runs.
+pub fn write_on(
+    threads: usize,
+    sweep: &SweepScene,
+    results: &[StateResult],
+    out: &std::path::Path,
+) -> Result<(), Failure> {
+    pool(threads)?
+        .install(|| write(sweep, results, out))
+        .or_fail(Kind::Io)
 }
 
 /// Runs the sweep and writes the outputs (or, with `--slurm`, submits it).
@@ -90,13 +104,21 @@ pub fn run(args: &TableArgs) -> Result<(), Failure> {
         ));
     }
     let results = results?;
-    write(&sweep, &results, &args.out).or_fail(Kind::Io)?;
+    let ran = started.elapsed().as_secs_f64();
+    write_on(
+        args.threads.unwrap_or(sweep.base.threads),
+        &sweep,
+        &results,
+        &args.out,
+    )?;
     crate::studies::plan::remove_kept(&args.out)?;
+    let total = started.elapsed().as_secs_f64();
     println!(
-        "grainlaw table: {} states, {} paths each, {:.1} s → {}",
+        "grainlaw table: {} states, {} paths each, {total:.1} s (the runs {ran:.1} s, the \
+         calibration and the tables {:.1} s) → {}",
         results.len(),
         sweep.sweep.paths.len(),
-        started.elapsed().as_secs_f64(),
+        total - ran,
         args.out.display()
     );
     for r in &results {

@@ -78,7 +78,7 @@ pub fn run(args: &TaskArgs) -> Result<(), Failure> {
         return match study {
             Planned::Table(sweep) => {
                 let results = table::run_sweep_in(&sweep, Some(args.threads), true, Some(&store))?;
-                table::write(&sweep, &results, &args.dir).or_fail(Kind::Io)?;
+                super::table::write_on(args.threads, &sweep, &results, &args.dir)?;
                 println!(
                     "grainlaw task merge: {} states, {} tasks → {}",
                     results.len(),

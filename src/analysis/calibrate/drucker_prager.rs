@@ -16,7 +16,7 @@
 //! The return mapping is implicit (backward Euler in ξ): one scalar equation in Δλ.
 
 use super::{
-    angle_deg, check_weights, path_error, path_residuals, root, simulate, weigh, ElementPath,
+    angle_deg, check_weights, newton, path_error, path_residuals, simulate, weigh, ElementPath,
     Material, Parameter, Quality, Test,
 };
 use crate::analysis::fit::{fit, Model};
@@ -51,21 +51,17 @@ impl Hardening {
         "amplitude of the dilatancy near the peak",
     ];
 
-    fn decays(&self, xi: f64) -> (f64, f64) {
-        (
-            (-xi / self.xi_h.abs().max(1e-12)).exp(),
-            (-xi * self.r_s).exp(),
-        )
+    /// 1/ξ_h (ξ_h kept off zero: LM may try it).
+    fn hardening_rate(&self) -> f64 {
+        1.0 / self.xi_h.abs().max(1e-12)
     }
 
     pub fn eta(&self, xi: f64) -> f64 {
-        let (h, s) = self.decays(xi);
-        self.eta_cs + (self.eta_p - self.eta_cs) * s - (self.eta_p - self.eta0) * h
+        self.at(xi).eta
     }
 
     pub fn dilatancy(&self, xi: f64) -> f64 {
-        let (h, s) = self.decays(xi);
-        self.d_p * s - (self.d_p - self.d0) * h
+        self.at(xi).d
     }
 
     fn from_vec(v: &[f64], a: f64) -> Hardening {
@@ -107,19 +103,47 @@ impl Hardening {
 }
 
 /// A cone in p–q with one hardening variable, the accumulated plastic shear strain ξ:
-/// its yield strength q_y(p, ξ) (q/p times p + a here, η_o p + K_iso(ξ) in OpenSees'
-/// form) and its dilatancy d(ξ) = −dε_v^p/dε_q^p. Both Drucker–Prager forms are one.
+/// its section at ξ, the yield strength q_y(p) (q/p times p + a here, η_o p + K_iso(ξ)
+/// in OpenSees' form) with the dilatancy d(ξ) = −dε_v^p/dε_q^p. Both Drucker–Prager
+/// forms are one.
 pub trait Cone: Copy + std::fmt::Debug {
-    fn strength(&self, p: f64, xi: f64) -> f64;
-    fn dilation(&self, xi: f64) -> f64;
+    fn at(&self, xi: f64) -> Section;
+}
+
+/// A cone at one ξ: q_y(p) = η (p + a) + c and the dilatancy d, with the derivatives
+/// of η, c and d in ξ (the return mapping's Newton iterations). One evaluation of ξ's
+/// exponentials gives all: they are most of a calibration's time.
+#[derive(Clone, Copy, Debug)]
+pub struct Section {
+    pub eta: f64,
+    pub a: f64,
+    pub c: f64,
+    pub d: f64,
+    pub d_eta: f64,
+    pub d_c: f64,
+    pub d_d: f64,
+}
+
+impl Section {
+    pub fn strength(&self, p: f64) -> f64 {
+        self.eta * (p + self.a) + self.c
+    }
 }
 
 impl Cone for Hardening {
-    fn strength(&self, p: f64, xi: f64) -> f64 {
-        self.eta(xi) * (p + self.a)
-    }
-    fn dilation(&self, xi: f64) -> f64 {
-        self.dilatancy(xi)
+    fn at(&self, xi: f64) -> Section {
+        let rate_h = self.hardening_rate();
+        let (h, s) = ((-xi * rate_h).exp(), (-xi * self.r_s).exp());
+        Section {
+            eta: self.eta_cs + (self.eta_p - self.eta_cs) * s - (self.eta_p - self.eta0) * h,
+            a: self.a,
+            c: 0.0,
+            d: self.d_p * s - (self.d_p - self.d0) * h,
+            d_eta: -self.r_s * (self.eta_p - self.eta_cs) * s
+                + rate_h * (self.eta_p - self.eta0) * h,
+            d_c: 0.0,
+            d_d: -self.r_s * self.d_p * s + rate_h * (self.d_p - self.d0) * h,
+        }
     }
 }
 
@@ -148,26 +172,29 @@ impl<L: Cone> Material for Point<L> {
         let (k, g, l, xi) = (self.k, self.g, self.law, self.xi);
         let p_tr = self.p + k * dv;
         let q_tr = self.q + 3.0 * g * dq;
-        if q_tr.abs() - l.strength(p_tr, xi) <= 0.0 {
+        if q_tr.abs() - l.at(xi).strength(p_tr) <= 0.0 {
             self.p = p_tr;
             self.q = q_tr;
             return Ok(());
         }
         // Backward Euler in Δλ = Δε_q^p: q falls by 3G Δλ, p moves by K d Δλ.
         let f = |dl: f64| {
-            let x = xi + dl;
-            q_tr.abs() - 3.0 * g * dl - l.strength(p_tr + k * l.dilation(x) * dl, x)
+            let cone = l.at(xi + dl);
+            let p = p_tr + k * cone.d * dl;
+            let slope = -3.0 * g
+                - (cone.d_eta * (p + cone.a) + cone.eta * k * (cone.d_d * dl + cone.d) + cone.d_c);
+            (q_tr.abs() - 3.0 * g * dl - cone.strength(p), slope)
         };
         let hi = q_tr.abs() / (3.0 * g);
-        if f(hi) >= 0.0 {
+        if f(hi).0 >= 0.0 {
             return Err(format!(
                 "{l:?}: no plastic return from p = {p_tr:.4e}, q = {q_tr:.4e} \
                  (the stress is beyond the apex of the cone)"
             ));
         }
-        let dl = root(&f, 0.0, hi);
+        let dl = newton(&f, 0.0, hi);
         self.q = q_tr.signum() * (q_tr.abs() - 3.0 * g * dl);
-        self.p = p_tr + k * l.dilation(xi + dl) * dl;
+        self.p = p_tr + k * l.at(xi + dl).d * dl;
         self.xi = xi + dl;
         Ok(())
     }

@@ -125,6 +125,7 @@ pub fn simulate<M: Material>(mut mat: M, path: &ElementPath) -> Result<Predictio
     };
     push(&mut out, &mat, ev, eq);
     let sigma_r = path.sigma_r(0);
+    let mut radial = RadialControl::elastic(&mat);
     for i in 1..path.len() {
         match path.test {
             Test::Strain => {
@@ -139,7 +140,7 @@ pub fn simulate<M: Material>(mut mat: M, path: &ElementPath) -> Result<Predictio
             Test::Triaxial => {
                 let da = (path.eps_a[i] - path.eps_a[i - 1]) / SUBSTEPS as f64;
                 for _ in 0..SUBSTEPS {
-                    let (dr, next) = radial_increment(&mat, da, sigma_r)?;
+                    let (dr, next) = radial.increment(&mat, da, sigma_r)?;
                     mat = next;
                     ev += da + 2.0 * dr;
                     eq += 2.0 * (da - dr) / 3.0;
@@ -151,39 +152,68 @@ pub fn simulate<M: Material>(mut mat: M, path: &ElementPath) -> Result<Predictio
     Ok(out)
 }
 
-/// The radial strain increment that keeps σ_r at `target` under an axial increment
-/// `da` (secant iterations from the elastic guess), and the updated material.
-fn radial_increment<M: Material>(mat: &M, da: f64, target: f64) -> Result<(f64, M), String> {
-    let trial = |dr: f64| -> Result<(f64, M), String> {
-        let mut m = mat.clone();
-        m.update(da + 2.0 * dr, 2.0 * (da - dr) / 3.0)?;
-        Ok((m.p() - m.q() / 3.0 - target, m))
-    };
-    let (k, g) = mat.elastic();
-    // Elastic: Δσ_r = (K − 2G/3) Δε_a + 2(K + G/3) Δε_r.
-    let stiff = 2.0 * (k + g / 3.0);
-    let mut x0 = -(k - 2.0 * g / 3.0) * da / stiff;
-    let (mut f0, mut m0) = trial(x0)?;
-    let mut x1 = x0 - f0 / stiff;
-    for _ in 0..60 {
-        let (f1, m1) = trial(x1)?;
-        if f1.abs() <= 1e-12 * target.abs().max(1e-300) {
-            return Ok((x1, m1));
+/// The mixed control of a drained triaxial path: the radial strain increment that keeps
+/// σ_r at its target under an axial increment, by secant iterations started from the
+/// increment before (its ratio Δε_r/Δε_a and its secant slope ∂σ_r/∂Δε_r): the flow
+/// changes little from one substep to the next, so the start is close and the slope
+/// right, where the elastic start (the first substep's) is far off in plastic flow.
+struct RadialControl {
+    ratio: f64,
+    slope: f64,
+}
+
+impl RadialControl {
+    /// The elastic start: Δσ_r = (K − 2G/3) Δε_a + 2(K + G/3) Δε_r = 0.
+    fn elastic<M: Material>(mat: &M) -> Self {
+        let (k, g) = mat.elastic();
+        let slope = 2.0 * (k + g / 3.0);
+        RadialControl {
+            ratio: -(k - 2.0 * g / 3.0) / slope,
+            slope,
         }
-        let slope = if (x1 - x0).abs() > 0.0 && (f1 - f0) != 0.0 {
-            (f1 - f0) / (x1 - x0)
-        } else {
-            stiff
-        };
-        x0 = x1;
-        f0 = f1;
-        m0 = m1;
-        x1 -= f1 / slope;
     }
-    let _ = m0;
-    Err(format!(
-        "triaxial control: σ_r not held to 1e-12 after 60 iterations (axial increment {da:e})"
-    ))
+
+    fn increment<M: Material>(
+        &mut self,
+        mat: &M,
+        da: f64,
+        target: f64,
+    ) -> Result<(f64, M), String> {
+        let trial = |dr: f64| -> Result<(f64, M), String> {
+            let mut m = mat.clone();
+            m.update(da + 2.0 * dr, 2.0 * (da - dr) / 3.0)?;
+            Ok((m.p() - m.q() / 3.0 - target, m))
+        };
+        let tolerance = 1e-12 * target.abs().max(1e-300);
+        let mut x0 = self.ratio * da;
+        let (mut f0, m0) = trial(x0)?;
+        if f0.abs() <= tolerance {
+            return Ok((x0, m0));
+        }
+        let mut slope = self.slope;
+        let mut x1 = x0 - f0 / slope;
+        for _ in 0..60 {
+            let (f1, m1) = trial(x1)?;
+            if (x1 - x0).abs() > 0.0 && (f1 - f0) != 0.0 {
+                slope = (f1 - f0) / (x1 - x0);
+            }
+            if f1.abs() <= tolerance {
+                if da != 0.0 {
+                    self.ratio = x1 / da;
+                }
+                if slope.is_finite() && slope != 0.0 {
+                    self.slope = slope;
+                }
+                return Ok((x1, m1));
+            }
+            x0 = x1;
+            f0 = f1;
+            x1 -= f1 / slope;
+        }
+        Err(format!(
+            "triaxial control: σ_r not held to 1e-12 after 60 iterations (axial increment {da:e})"
+        ))
+    }
 }
 
 /// Misfit measures of a prediction against its DEM path, each relative to the DEM
@@ -358,6 +388,36 @@ pub fn root(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// Root of `f` (which returns f and f′) with f(lo) > 0 > f(hi), by Newton's method
+/// from `lo`, a step that leaves the bracket replaced by bisection: quadratic where f
+/// is smooth (a return mapping from its elastic predictor), never outside the bracket;
+/// to round-off (the last step below 1e-15 of the root).
+pub fn newton(f: &dyn Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64) -> f64 {
+    let mut x = lo;
+    for _ in 0..200 {
+        let (fx, slope) = f(x);
+        if fx == 0.0 {
+            return x;
+        }
+        if fx > 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let newton = x - fx / slope;
+        let next = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - x).abs() <= 1e-15 * next.abs().max(1e-300) {
+            return next;
+        }
+        x = next;
+    }
+    x
 }
 
 /// The friction angle of a triaxial-compression stress ratio M: asin(3M/(6 + M)); the

@@ -13,7 +13,7 @@
 //! flow Δε^p = γ (n + ρ̄ 1) a constant dilatancy −Δε_v^p/Δε_q^p = d = 3√(3/2) ρ̄
 //! (0 ≤ ρ̄ ≤ ρ: 0 ≤ d ≤ η_o). Its elasticity is the state's probed K and G. Here K_0 = 0.
 
-use super::drucker_prager::{self, start, Cone};
+use super::drucker_prager::{self, start, Cone, Section};
 use super::{check_weights, path_error, path_residuals, simulate, weigh, ElementPath, PathError};
 use crate::analysis::least_squares::{minimise_largest, Stopping};
 use rayon::prelude::*;
@@ -57,11 +57,16 @@ impl Cohesive {
 }
 
 impl Cone for Cohesive {
-    fn strength(&self, p: f64, xi: f64) -> f64 {
-        self.eta * p + self.k_iso(xi)
-    }
-    fn dilation(&self, _xi: f64) -> f64 {
-        self.d
+    fn at(&self, xi: f64) -> Section {
+        Section {
+            eta: self.eta,
+            a: 0.0,
+            c: self.k_iso(xi),
+            d: self.d,
+            d_eta: 0.0,
+            d_c: self.h + self.k_inf * self.delta1 * (-self.delta1 * xi).exp(),
+            d_d: 0.0,
+        }
     }
 }
 
