@@ -42,10 +42,6 @@ pub struct Cohesive {
 }
 
 impl Cohesive {
-    pub fn k_iso(&self, xi: f64) -> f64 {
-        self.sigma_y + self.h * xi + self.k_inf * (1.0 - (-self.delta1 * xi).exp())
-    }
-
     /// Within OpenSees' ranges: ρ > 0, 0 ≤ ρ̄ ≤ ρ, σ_Y, K_∞, δ₁, H ≥ 0.
     fn valid(&self) -> bool {
         self.eta > 0.0
@@ -57,14 +53,16 @@ impl Cohesive {
 }
 
 impl Cone for Cohesive {
+    /// c = K_iso(ξ) = σ_Y + H ξ + K_∞ (1 − e^(−δ₁ ξ)), its exponential once for c and c′.
     fn at(&self, xi: f64) -> Section {
+        let decay = (-self.delta1 * xi).exp();
         Section {
             eta: self.eta,
             a: 0.0,
-            c: self.k_iso(xi),
+            c: self.sigma_y + self.h * xi + self.k_inf * (1.0 - decay),
             d: self.d,
             d_eta: 0.0,
-            d_c: self.h + self.k_inf * self.delta1 * (-self.delta1 * xi).exp(),
+            d_c: self.h + self.k_inf * self.delta1 * decay,
             d_d: 0.0,
         }
     }
