@@ -337,16 +337,30 @@ fn has_peak(paths: &[&ElementPath]) -> bool {
     2 * peaked > paths.len()
 }
 
-/// The attraction a of the critical envelope q = η (p + a) through the last fifth of
-/// every path, with its standard error. Fitted as q/p = M + M a (1/p), in the stress
+/// The critical envelope of a class of states.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Envelope {
+    /// The slope M = η_cs of q = M (p + a); `None` from one pressure.
+    pub eta: Option<f64>,
+    /// The attraction a and its standard error.
+    pub a: f64,
+    pub a_err: f64,
+}
+
+/// The critical envelope q = η (p + a) through the last fifth of every path, with the
+/// standard error of a. Fitted as q/p = M + M a (1/p), in the stress
 /// ratio as LM fits the curves: in q the highest pressure would outweigh the others by
 /// its p, and a sweep over a decade of p whose residual q/p grows with p (linear
 /// springs: 1.03 at p = 60, 1.30 at 960) put the apex −a at three quarters of the
 /// lowest state's p. One pressure cannot separate friction from cohesion: no
 /// attraction.
-pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
+pub fn envelope(fitted: &[&ElementPath]) -> Result<Envelope, String> {
     if fitted.len() < 2 {
-        return Ok((0.0, 0.0));
+        return Ok(Envelope {
+            eta: None,
+            a: 0.0,
+            a_err: 0.0,
+        });
     }
     let (mut inv_p, mut ratio) = (Vec::new(), Vec::new());
     for path in fitted {
@@ -358,39 +372,65 @@ pub fn envelope(fitted: &[&ElementPath]) -> Result<(f64, f64), String> {
     }
     let f = fit(Model::Linear, &inv_p, &ratio, None).map_err(|e| format!("envelope: {e}"))?;
     let (m, b, b_err) = (f.params[0], f.params[1], f.uncertainty[1]);
-    Ok((b / m, b_err / m))
+    Ok(Envelope {
+        eta: Some(m),
+        a: b / m,
+        a_err: b_err / m,
+    })
 }
 
-/// LM's vector for a law: without a peak η_p = η_cs is dropped (one parameter less),
-/// and LM runs on t with r_s = t² and on ±ξ_h, so that the bounds r_s ≥ 0 (a curve
-/// still rising at its end has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
-fn to_lm(law: Hardening, peaked: bool) -> Vec<f64> {
+/// Which of the law's parameters LM fits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Form {
+    /// All seven.
+    Peaked,
+    /// No peak: η_p = η_cs, one parameter less.
+    Plateau,
+    /// η_cs held at the class's critical envelope: a state whose softening is still
+    /// under way at the path's end does not determine where it ends (LM runs η_cs down
+    /// the valley of a linear drift, to negative values), its class's paths do.
+    Critical(f64),
+}
+
+/// LM's vector for a law: the parameters of its `form`, and LM runs on t with
+/// r_s = t² and on ±ξ_h, so that the bounds r_s ≥ 0 (a curve still rising at its end
+/// has no softening, r_s = 0) and ξ_h > 0 cannot be crossed.
+fn to_lm(law: Hardening, form: Form) -> Vec<f64> {
     let mut v = law.to_vec();
     v[4] = v[4].max(0.0).sqrt();
-    shrink(v, peaked)
+    shrink(v, form)
 }
 
-/// The law's own parameters without η_p when the law has no peak (`widen` undoes it).
-fn shrink(mut v: Vec<f64>, peaked: bool) -> Vec<f64> {
-    if !peaked {
-        v.remove(1);
+/// The parameters of the `form` (`widen` undoes it).
+fn shrink(mut v: Vec<f64>, form: Form) -> Vec<f64> {
+    match form {
+        Form::Peaked => {}
+        Form::Plateau => {
+            v.remove(1);
+        }
+        Form::Critical(_) => {
+            v.remove(2);
+        }
     }
     v
 }
 
 /// The law of LM's vector (`to_lm`).
-fn from_lm(v: &[f64], peaked: bool, a: f64) -> Hardening {
-    let mut full = widen(v, peaked);
+fn from_lm(v: &[f64], form: Form, a: f64) -> Hardening {
+    let mut full = widen(v, form);
     full[3] = full[3].abs();
     full[4] *= full[4];
     Hardening::from_vec(&full, a)
 }
 
-/// The law's own parameters from LM's reduced vector (η_p = η_cs without a peak).
-fn widen(v: &[f64], peaked: bool) -> Vec<f64> {
+/// The law's own parameters from LM's reduced vector: η_p = η_cs without a peak, η_cs
+/// the class's (or, for an uncertainty, NaN: it is the class's, not this fit's).
+fn widen(v: &[f64], form: Form) -> Vec<f64> {
     let mut full = v.to_vec();
-    if !peaked {
-        full.insert(1, v[1]);
+    match form {
+        Form::Peaked => {}
+        Form::Plateau => full.insert(1, v[1]),
+        Form::Critical(eta_cs) => full.insert(2, eta_cs),
     }
     full
 }
@@ -401,22 +441,25 @@ fn widen(v: &[f64], peaked: bool) -> Vec<f64> {
 fn statistics_at(
     what: &str,
     law: Hardening,
-    peaked: bool,
+    form: Form,
     fitted: &[&ElementPath],
 ) -> Result<LeastSquares, String> {
     let a = law.a;
     let at = minimise(
         what,
-        &|v| residuals(Hardening::from_vec(&widen(v, peaked), a), fitted),
-        shrink(law.to_vec(), peaked),
+        &|v| residuals(Hardening::from_vec(&widen(v, form), a), fitted),
+        shrink(law.to_vec(), form),
         Stopping {
             max_iterations: 0,
             ..Stopping::PATHS
         },
     )?;
     let mut ls = at.statistics(what)?;
-    ls.params = widen(&ls.params, peaked);
-    ls.uncertainty = widen(&ls.uncertainty, peaked);
+    ls.params = widen(&ls.params, form);
+    ls.uncertainty = match form {
+        Form::Critical(_) => widen(&ls.uncertainty, Form::Critical(f64::NAN)),
+        _ => widen(&ls.uncertainty, form),
+    };
     Ok(ls)
 }
 
@@ -426,8 +469,8 @@ fn statistics_at(
 /// only through (η_p − η_cs) r_s, a linear drift of η: η_cs is then any value along
 /// that valley (LM stops anywhere on it), and the curves are the reduced law's, which
 /// the other variant fits. Kept when the paths see at least a tenth of the drop to η_cs
-/// (1 − e^(−r_s ξ) ≥ 0.1).
-fn admissible(law: Hardening, peaked: bool, reach: f64) -> Result<(), String> {
+/// (1 − e^(−r_s ξ) ≥ 0.1). With η_cs held at the class's there is no such valley.
+fn admissible(law: Hardening, form: Form, reach: f64) -> Result<(), String> {
     if !(law.eta_cs > 0.0 && law.xi_h > 0.0 && law.xi_h < reach && law.r_s >= 0.0) {
         return Err(format!(
             "η_cs = {:.4}, ξ_h = {:.4e}, r_s = {:.4e} (valid: η_cs > 0, 0 < ξ_h < \
@@ -436,7 +479,7 @@ fn admissible(law: Hardening, peaked: bool, reach: f64) -> Result<(), String> {
         ));
     }
     let softened = 1.0 - (-law.r_s * reach).exp();
-    if peaked && softened < 0.1 {
+    if form == Form::Peaked && softened < 0.1 {
         return Err(format!(
             "r_s = {:.4e}, the paths see {softened:.1e} of the softening (needed: 0.1): \
              η_cs = {:.4} is not determined",
@@ -450,14 +493,14 @@ fn admissible(law: Hardening, peaked: bool, reach: f64) -> Result<(), String> {
 /// one state), with, for a set per state, the state's oedometric path beside them;
 /// `predicted` are paths it is then run on without refitting. The start, the peak test,
 /// the envelope and the reach of ξ_h come from the triaxial paths, which carry the
-/// strength. The attraction is the envelope's through them unless `attraction` gives it
-/// (a, standard error): a set per state takes its class's, which one path cannot
-/// determine.
+/// strength. The attraction is the envelope's through them unless `class` gives it: a
+/// set per state takes its class's, which one path cannot determine, and is offered
+/// the class's η_cs too (starts with η_cs held there, beside those that fit it).
 pub fn calibrate(
     states: &str,
     fitted: &[&ElementPath],
     predicted: &[&ElementPath],
-    attraction: Option<(f64, f64)>,
+    class: Option<Envelope>,
 ) -> Result<Calibrated, String> {
     let triaxial: Vec<&ElementPath> = fitted
         .iter()
@@ -470,9 +513,12 @@ pub fn calibrate(
             fitted.iter().map(|p| &p.label).collect::<Vec<_>>()
         ));
     }
-    let (a, a_err) = match attraction {
-        Some(a) => a,
-        None => envelope(&triaxial)?,
+    let (a, a_err, class_eta) = match class {
+        Some(e) => (e.a, e.a_err, e.eta),
+        None => {
+            let e = envelope(&triaxial)?;
+            (e.a, e.a_err, None)
+        }
     };
     // The fast scale ξ_h is the least determined (a few rows before the peak): LM from
     // three of them, the best optimum that is a law (η_cs > 0, 0 < ξ_h below the paths'
@@ -484,36 +530,43 @@ pub fn calibrate(
     // Curves without a peak (loose states) leave the peak amplitude and the softening
     // scale trading off against each other: there η_p = η_cs, one parameter less.
     // The reduced law is tried too when the curves peak, and the full one when they do
-    // not: the best valid optimum of all starts is kept.
+    // not; a set per state also with η_cs held at its class's. The best valid optimum
+    // of all starts is kept.
     let first = has_peak(&triaxial);
-    let starts: Vec<(bool, f64)> = [first, !first]
+    let forms = [first, !first]
+        .map(|peaked| if peaked { Form::Peaked } else { Form::Plateau })
         .into_iter()
-        .flat_map(|peaked| [1.0, 0.3, 3.0].map(|scale| (peaked, scale)))
+        .chain(class_eta.map(Form::Critical));
+    let starts: Vec<(Form, f64)> = forms
+        .flat_map(|form| [1.0, 0.3, 3.0].map(|scale| (form, scale)))
         .collect();
     let what = format!("Drucker–Prager ({states})");
     // Each start's LM is independent (and costs seconds): on the pool, in order.
-    let runs: Vec<Result<(LeastSquares, bool), String>> = starts
+    let runs: Vec<Result<(LeastSquares, Form), String>> = starts
         .par_iter()
-        .map(|&(peaked, scale)| {
-            let mut start = guess(&triaxial, a, peaked);
+        .map(|&(form, scale)| {
+            let mut start = guess(&triaxial, a, form != Form::Plateau);
+            if let Form::Critical(eta_cs) = form {
+                start.eta_cs = eta_cs;
+            }
             start.xi_h *= scale;
-            let v = to_lm(start, peaked);
+            let v = to_lm(start, form);
             let found = minimise(
                 &what,
-                &|v| residuals(from_lm(v, peaked, a), fitted),
+                &|v| residuals(from_lm(v, form, a), fitted),
                 v,
                 Stopping::PATHS,
             )?;
-            let law = from_lm(&found.params, peaked, a);
-            let mut ls = statistics_at(&what, law, peaked, fitted)
-                .map_err(|e| format!("{e} from ξ_h = {:.3e} (peak: {peaked})", start.xi_h))?;
+            let law = from_lm(&found.params, form, a);
+            let mut ls = statistics_at(&what, law, form, fitted)
+                .map_err(|e| format!("{e} from ξ_h = {:.3e} ({form:?})", start.xi_h))?;
             ls.iterations = found.iterations;
-            admissible(law, peaked, reach)
-                .map_err(|e| format!("from ξ_h = {:.3e} (peak: {peaked}): {e}", start.xi_h))?;
-            Ok((ls, peaked))
+            admissible(law, form, reach)
+                .map_err(|e| format!("from ξ_h = {:.3e} ({form:?}): {e}", start.xi_h))?;
+            Ok((ls, form))
         })
         .collect();
-    let mut best: Option<(LeastSquares, bool)> = None;
+    let mut best: Option<(LeastSquares, Form)> = None;
     let mut failures = Vec::new();
     for run in runs {
         match run {
@@ -528,7 +581,7 @@ pub fn calibrate(
             Err(e) => failures.push(e),
         }
     }
-    let (ls, peaked) = best.ok_or_else(|| {
+    let (ls, form) = best.ok_or_else(|| {
         format!(
             "Drucker–Prager ({states}): no start led to a valid law: {}",
             failures.join("; ")
@@ -543,16 +596,16 @@ pub fn calibrate(
     // realisations of the CI sweep; this fit meets it on all five (VALIDATION.md,
     // "Check 1 over realisations").
     let weights = check_weights(fitted);
-    let weighted = |v: &[f64]| weigh(residuals(from_lm(v, peaked, a), fitted), &weights);
+    let weighted = |v: &[f64]| weigh(residuals(from_lm(v, form, a), fitted), &weights);
     let law = Hardening::from_vec(&ls.params, a);
-    let chebyshev = minimise_largest(&what, &weighted, to_lm(law, peaked), Stopping::PATHS)
+    let chebyshev = minimise_largest(&what, &weighted, to_lm(law, form), Stopping::PATHS)
         .ok()
         .filter(|c| c.largest <= 1.0)
-        .map(|c| from_lm(&c.params, peaked, a))
-        .filter(|&law| admissible(law, peaked, reach).is_ok());
+        .map(|c| from_lm(&c.params, form, a))
+        .filter(|&law| admissible(law, form, reach).is_ok());
     let (ls, law) = match chebyshev {
         Some(law) => {
-            let mut at = statistics_at(&what, law, peaked, fitted)?;
+            let mut at = statistics_at(&what, law, form, fitted)?;
             at.iterations = ls.iterations;
             (at, law)
         }
@@ -581,7 +634,9 @@ pub fn calibrate(
         .iter()
         .zip(Hardening::MEANINGS)
         .zip(law.to_vec().into_iter().zip(u))
-        .map(|((&symbol, meaning), (value, &unc))| par(symbol, value, Some(unc), "1", meaning))
+        .map(|((&symbol, meaning), (value, &unc))| {
+            par(symbol, value, unc.is_finite().then_some(unc), "1", meaning)
+        })
         .collect();
     parameters.extend([par(
         "a",

@@ -121,7 +121,7 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
     // independently, each by LM over whole paths (seconds to tens of seconds): on the
     // pool side by side, their results kept in this order. Drucker–Prager per class on
     // the class's triaxial paths, per state on the state's own triaxial and oedometric
-    // paths with the class's attraction.
+    // paths with the class's critical envelope (its attraction, and its η_cs as a start).
     let drucker_prager = || -> Vec<Result<drucker_prager::Calibrated, String>> {
         [(false, "dense"), (true, "loose")]
             .par_iter()
@@ -168,9 +168,9 @@ pub fn calibrate(sweep: &SweepScene, results: &[StateResult]) -> Calibration {
                 });
                 let mut fitted = vec![*path];
                 fitted.extend(furthest.map(|k| oedometric.remove(k)));
-                let attraction = envelopes[usize::from(path.loose)].clone()?;
+                let class = envelopes[usize::from(path.loose)].clone()?;
                 let set =
-                    drucker_prager::calibrate(&path.state, &fitted, &oedometric, Some(attraction))?;
+                    drucker_prager::calibrate(&path.state, &fitted, &oedometric, Some(class))?;
                 let shear = path.elastic.map_or(0.0, |(_, g)| g);
                 let opensees = opensees_dp::calibrate(
                     &set.states,

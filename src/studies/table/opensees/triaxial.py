@@ -28,7 +28,13 @@ The checks that fail (exit status 1):
   Euler return mapping in four steps per DEM row. Check 1 against the DEM (5 % up to
   the peak, 10 % over the whole path, which the fit minimises the largest weighted
   error of) is printed for q/p and for ε_v, met or not; with --check-dem
-  (scripts/test.sh on the CI sweep) its q/p part is asserted. Its ε_v part is
+  (scripts/test.sh on the CI sweep) its q/p part is asserted wherever a material like
+  it can meet it. Its strength only hardens (H, K_∞ ≥ 0), and on a drained triaxial
+  path (σ_r held) q/p = η_o + K_iso (1 − η_o/3)/(σ_r + K_iso/3) rises with K_iso, so
+  its q/p never falls: where the DEM's q/p falls after its peak by more than
+  0.05 + 0.10 of its largest magnitude, the errors at the peak and at the lowest row
+  after it cannot both be within check 1, and the q/p part is reported with that
+  fall. Its ε_v part is
   reported: one constant dilatancy cannot follow a dense sample's contraction, then
   dilation fading to the critical state, nor a loose one's contraction to the end, and
   on the CI sweep's p300 it misses ε_v on four realisations (seeds) in five while q/p
@@ -248,13 +254,18 @@ def main():
             own = err(len(eta) - 1, own_eta, own_ev)
             strength = e_peak[0] <= 0.05 and e_end[0] <= 0.10
             dilatancy = e_peak[1] <= 0.05 and e_end[1] <= 0.10
+            fall = (eta[peak] - min(eta[peak:])) / se
+            reachable = fall <= 0.05 + 0.10
             word = lambda ok: "met" if ok else "NOT met"
             print(f"{line}; against grainlaw's replay of the same material: q/p {own[0]:.1e}, "
                   f"ε_v {own[1]:.1e}; issue check 1 (0.05 to the peak, 0.10 at the end): "
-                  f"q/p {word(strength)}, ε_v {word(dilatancy)}")
+                  f"q/p {word(strength)}, ε_v {word(dilatancy)}; the DEM's q/p falls by "
+                  f"{fall:.3f} after its peak"
+                  + ("" if reachable else " (more than 0.15: no hardening-only material "
+                     "meets check 1 in q/p on it, reported)"))
             if not max(own) <= VERIFY:
                 failed.append(f"{m['path']} (DruckerPrager off grainlaw's replay by {max(own):.2e})")
-            if check_dem and not strength:
+            if check_dem and reachable and not strength:
                 failed.append(f"{m['path']} (DruckerPrager per state misses check 1 in q/p against the DEM)")
         else:
             print(f"{line} (η_cs {m['eta_cs']:.4f})")
@@ -268,7 +279,8 @@ def main():
     done = [text for key, text in (
         ("drucker", "every DruckerPrager carries its critical stress ratio, and every one fitted "
                     "per state follows grainlaw's replay of it"
-                    + (" and the DEM's q/p within check 1" if check_dem else "")),
+                    + (" and the DEM's q/p within check 1 where the DEM's fall after its peak "
+                       "lets a hardening-only material" if check_dem else "")),
         ("sanisand", "every ManzariDafalias follows grainlaw's SANISAND"),
         ("modified", f"the BoundingCamClay of the {len(held)} normally consolidated states "
                      "follows grainlaw's Cam-Clay" if held else
