@@ -31,7 +31,12 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 /// The references were written before the reshaping of issue 10 and written again
 /// once, deliberately, when the springs' half-step increments took the half-step
 /// geometry (issue 11's energy bookkeeping: it made a frictional packing's energy
-/// second order in dt); they guard against every other change of the dynamics.
+/// second order in dt), and a second time when the servo came to read the contact
+/// virial the force pass sums (issue 13: the stress at the positions the forces were
+/// evaluated at, before the O(dt²) position corrections of the pairs that touched or
+/// parted, which moves the servo's last bits and so draws another realisation of each
+/// packing; `rve/tests/energy.rs` bounds the difference); they guard against every
+/// other change of the dynamics.
 ///
 /// Why round-off and not bit for bit: the reference was written before the reshaping,
 /// whose one definition of the sphere volume (4/3 π r^3 by `powi`, was r·r·r in the

@@ -138,7 +138,13 @@ fn every_scene_in_data_scenes_runs() {
 /// Servo, triaxial compression at constant lateral stress (issue 4: the controlled
 /// components within 1 % of their targets after the transient, taken as the first 10 %
 /// of the stage). The target is the lateral stress at the stage start. The servo reads
-/// the reported stress: equal to round-off.
+/// the reported stress: the contact virial the force pass summed, at the positions the
+/// forces were evaluated at, where the series coarse-grains the snapshot after the
+/// step's O(dt²) position corrections of the pairs that touched or parted (with this
+/// law's jumping dashpot). Each correction is J/m (θ dt)²/2 with the jump J = γ v_n at
+/// the impact speed: `rve/tests/energy.rs` bounds the difference by 1e-5 of the stress
+/// in a packing agitated at v ≈ 3; here, at the quasi-static speeds of the servo's
+/// stage, it is 1.1e-12 (measured), and 1e-10 is asserted.
 #[test]
 fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
     let mut scene = load_scene(&repo("data/scenes/triaxial.toml"));
@@ -154,6 +160,7 @@ fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
         start.tensors.p
     );
     let stage: Vec<&Row> = o.rows.iter().filter(|r| r.stage == 1).collect();
+    let mut worst = 0.0f64;
     for r in &stage[stage.len() / 10..] {
         for a in 0..2 {
             let s = r.tensors.stress[(a, a)];
@@ -163,11 +170,14 @@ fn servo_holds_the_lateral_stress_of_a_triaxial_test() {
                 r.strain[(2, 2)]
             );
         }
+        let off = (r.servo_stress - r.tensors.stress).norm() / r.tensors.stress.norm();
         assert!(
-            (r.servo_stress - r.tensors.stress).norm() < 1e-12 * r.tensors.stress.norm(),
-            "the servo's stress is the reported one"
+            off < 1e-10,
+            "the servo's stress is off the reported one by {off:e}"
         );
+        worst = worst.max(off);
     }
+    eprintln!("the servo's stress is off the reported one by at most {worst:.1e}");
     let q_over_p = stage.last().unwrap().tensors.stress_ratio;
     assert!(
         q_over_p > 0.5,

@@ -33,6 +33,10 @@
 //! dashpot, γ ∝ δ^{1/4}, was below second order (8.4e-3 … 6.8e-5) with γ taken at the
 //! end of the step, whose midpoint error γ's unbounded derivative at touching makes
 //! first order.
+//!
+//! The same packings check the contact virial the force pass sums
+//! ([`Options::virial`]) against the one `stress_parts` sums at the positions in a pass
+//! of its own (`virial: false`), step by step, on one thread and on two.
 
 use grainlaw_rve::cell::Cell;
 use grainlaw_rve::contact::normal::hysteretic::HystereticSpec;
@@ -73,6 +77,16 @@ impl Lcg {
 /// few per cent, some pairs apart), jittered, with random velocities and spins: a
 /// dense packing whose contacts load, unload, slide, roll, open and close.
 fn agitated(spec: &ContactSpec, steps_per_contact: f64, speed: f64) -> Box<dyn Rve> {
+    agitated_with(spec, steps_per_contact, speed, Options::default())
+}
+
+/// [`agitated`] with the engine's `options` (its time step policy set here).
+fn agitated_with(
+    spec: &ContactSpec,
+    steps_per_contact: f64,
+    speed: f64,
+    options: Options,
+) -> Box<dyn Rve> {
     let mut rng = Lcg(7);
     let pitch = 0.97;
     let mut p = Particles::default();
@@ -96,7 +110,7 @@ fn agitated(spec: &ContactSpec, steps_per_contact: f64, speed: f64) -> Box<dyn R
             steps_per_contact,
             ..TimeStepPolicy::default()
         },
-        ..Options::default()
+        ..options
     };
     let pair = MeanPair::of_spheres(R, DENSITY);
     spec.build(&pair).unwrap().system(p, cell, options).unwrap()
@@ -314,5 +328,67 @@ fn the_energy_balance_closes_with_every_law() {
                 "{name}: second order: {errors:?}"
             );
         }
+    }
+}
+
+/// The virial the force pass sums is the one summed at the positions, in the same
+/// blocks and order: bit for bit where no position correction moved a particle after
+/// the forces were evaluated, that is with every law whose force does not jump at
+/// touching. Where it jumps (a dashpot with a force at δ = 0) the leapfrog's position
+/// corrections of the touching and parting pairs, J/m (θ dt)²/2 with θ ≤ 1, come after
+/// the pass, and move every contact of those particles. In this scene J ≈ γ v with
+/// γ ≈ 45 (e = 0.7, k = 1e5, m = 1) and v up to about 6, dt = t_c/50 ≈ 1.4e-4: a branch
+/// vector moves by at most 2 · J dt²/(2m) ≈ 5e-6 of d. Σ |l| |f| is at most three times
+/// the largest diagonal component of the sum (repulsive, mostly normal forces), so the
+/// two sums can differ by no more than about 1.5e-5 of it if every particle were
+/// corrected at once; 1e-5 is asserted, and a few particles per step are corrected
+/// (the printed figures). Two threads (every pass shared out) give the pass's sum bit
+/// for bit.
+#[test]
+fn the_virial_of_the_force_pass_is_the_one_at_the_positions() {
+    let options = |virial| Options {
+        virial,
+        ..Options::default()
+    };
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for (name, spec, active) in laws() {
+        let mut pass = agitated_with(&spec, 50.0, 3.0, options(true));
+        let mut own = agitated_with(&spec, 50.0, 3.0, options(false));
+        let mut shared = agitated_with(
+            &spec,
+            50.0,
+            3.0,
+            Options {
+                parallel_min_pairs: 0,
+                ..options(true)
+            },
+        );
+        let (mut worst, mut differing) = (0.0f64, 0);
+        for step in 0..=1000 {
+            let (a, _) = pass.stress_parts();
+            let (b, _) = own.stress_parts();
+            let (c, _) = two.install(|| shared.stress_parts());
+            assert_eq!(a, c, "{name}: 1 and 2 threads differ at step {step}");
+            if a != b {
+                differing += 1;
+                worst = worst.max((a - b).amax() / a.amax());
+            }
+            pass.step().unwrap();
+            own.step().unwrap();
+            two.install(|| shared.step()).unwrap();
+        }
+        eprintln!(
+            "{name}: the pass's virial differs from the one at the positions on {differing} \
+             of 1001 steps, by at most {worst:.1e} of the largest component"
+        );
+        let dashpot = active[0];
+        assert!(
+            differing == 0 || dashpot,
+            "{name}: no force jumps at touching, yet the sums differ on {differing} steps"
+        );
+        assert!(worst <= 1e-5, "{name}: differs by {worst:e}");
     }
 }

@@ -94,6 +94,8 @@ fn sheared_system(pack: Packing, contact: &ContactSpec) -> Result<Box<dyn Rve>, 
             allow_large_dt: true,
             ..TimeStepPolicy::default()
         },
+        // The bare engine: nothing reads the stress between steps.
+        virial: false,
         ..Options::default()
     };
     // No part of this law depends on the mean pair (the dashpots are per unit mass).

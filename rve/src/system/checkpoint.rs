@@ -8,7 +8,9 @@
 //! the deformation, time and counters, the pair list in its order with each pair's
 //! history and last distance, the per-pair forces and position corrections (carried
 //! over at the next rebuild), the predicted velocities, the dissipation totals and the
-//! reference of the rebuild criterion. Rebuilt on restore: the per-particle incidence
+//! reference of the rebuild criterion. What is read between steps: the per-block virial
+//! of the last evaluation (taken at the positions before the step's position
+//! corrections, so not recomputable from the state). Rebuilt on restore: the per-particle incidence
 //! lists (a function of the pair list). Not state: the per-block dissipation of the
 //! last step (every block is overwritten by the next force evaluation before it is
 //! read).
@@ -16,6 +18,7 @@
 //! The encoding is MessagePack (structs as arrays): an `f64` is its 8 bytes, so every
 //! value (NaN and ±∞ included) comes back with the same bits.
 
+use super::forces::BLOCK;
 use super::{Counters, System};
 use crate::cell::Cell;
 use crate::contact::{ContactLaw, Dissipation, PairForce};
@@ -47,6 +50,7 @@ struct State<H> {
     v_pred: Vec<Vector3<f64>>,
     w_pred: Vec<Vector3<f64>>,
     dissipated: Dissipation,
+    block_virial: Vec<Matrix3<f64>>,
     s_at_build: Vec<Vector3<f64>>,
     h_at_build_inv: Matrix3<f64>,
 }
@@ -77,6 +81,7 @@ impl<L: ContactLaw> System<L> {
             v_pred: self.v_pred.clone(),
             w_pred: self.w_pred.clone(),
             dissipated: self.dissipated,
+            block_virial: self.block_virial.clone(),
             s_at_build: self.s_at_build.clone(),
             h_at_build_inv: self.h_at_build_inv,
         };
@@ -118,6 +123,9 @@ impl<L: ContactLaw> System<L> {
         if s.pair_force.len() != m || s.pair_nudge.len() != m {
             return Err(corrupt("pair arrays of different lengths"));
         }
+        if s.block_virial.len() != m.div_ceil(BLOCK) {
+            return Err(corrupt("virial blocks for another number of pairs"));
+        }
         if let Some(bad) = s
             .pairs
             .iter()
@@ -148,6 +156,7 @@ impl<L: ContactLaw> System<L> {
         self.w_pred = s.w_pred;
         self.block_dissipation.clear();
         self.dissipated = s.dissipated;
+        self.block_virial = s.block_virial;
         self.s_at_build = s.s_at_build;
         self.h_at_build_inv = s.h_at_build_inv;
         Ok(())

@@ -1,7 +1,7 @@
 //! What the driver reads off a system between steps: stress, powers, energies, counts,
 //! the snapshot for coarse graining. Not the time loop.
 
-use super::forces::{contact_state, Kinematics};
+use super::forces::{contact_state, Kinematics, BLOCK};
 use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
@@ -11,19 +11,50 @@ use rayon::prelude::*;
 
 impl<L: ContactLaw> System<L> {
     /// Contact and kinetic parts of the stress, `−(1/V) Σ_c l ⊗ f` (whole, not
-    /// symmetrised) and `−(1/V) Σ_p m v' ⊗ v'`, over the pairs in contact now — the
-    /// same pairs, forces and sums as `grainlaw_cg::Tensors` of [`System::snapshot`],
-    /// without building one. (A pair that parted during the step carries an event
-    /// correction of its impulse but is no longer a contact; neither counts it.)
+    /// symmetrised) and `−(1/V) Σ_p m v' ⊗ v'`, over the pairs in contact at the last
+    /// force evaluation — the same pairs and forces as `grainlaw_cg::Tensors` of
+    /// [`System::snapshot`], without building one. (A pair that parted during the step
+    /// carries an event correction of its impulse but is no longer a contact; neither
+    /// counts it.)
+    ///
+    /// The contact part is summed per block of pairs, the blocks in order (bit-identical
+    /// for any thread count). With [`Options::virial`](super::Options::virial) the force
+    /// pass summed it, at the positions the forces were evaluated at; this differs from
+    /// the snapshot's, at the positions after the step's O(dt²) corrections of the
+    /// touching and parting pairs, in the last digits. Without, it is summed here at the
+    /// current positions.
     pub fn stress_parts(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+        let contact = if self.virial {
+            self.block_virial
+                .iter()
+                .fold(Matrix3::zeros(), |a, b| a + b)
+        } else {
+            self.virial_at_positions()
+        };
+        let p = &self.particles;
+        // Symmetric: the upper triangle, mirrored (the same bits as the whole product).
+        let mut kinetic = Matrix3::zeros();
+        for (v, im) in p.v.iter().zip(&p.inv_mass) {
+            for (a, b) in [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)] {
+                kinetic[(a, b)] -= v[a] * v[b] / *im;
+            }
+        }
+        for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+            kinetic[(b, a)] = kinetic[(a, b)];
+        }
+        let v = self.cell.volume();
+        (contact / v, kinetic / v)
+    }
+
+    /// `−Σ_c l ⊗ f` at the current positions, per block of pairs as the force pass sums
+    /// it.
+    fn virial_at_positions(&self) -> Matrix3<f64> {
         let images = image_vectors(&self.cell);
         let p = &self.particles;
         let law = &self.law;
-        let chunk = 4096;
-        let contact = self
-            .pairs
-            .par_chunks(chunk)
-            .zip(self.pair_force.par_chunks(chunk))
+        self.pairs
+            .par_chunks(BLOCK)
+            .zip(self.pair_force.par_chunks(BLOCK))
             .map(|(pairs, forces)| {
                 let mut acc = Matrix3::zeros();
                 for (pair, f) in pairs.iter().zip(forces) {
@@ -46,13 +77,7 @@ impl<L: ContactLaw> System<L> {
             })
             .collect::<Vec<_>>()
             .into_iter()
-            .fold(Matrix3::zeros(), |a, b| a + b);
-        let mut kinetic = Matrix3::zeros();
-        for (v, im) in p.v.iter().zip(&p.inv_mass) {
-            kinetic -= v * v.transpose() / *im;
-        }
-        let v = self.cell.volume();
-        (contact / v, kinetic / v)
+            .fold(Matrix3::zeros(), |a, b| a + b)
     }
 
     /// Power of the contact forces and torques on the fluctuation motion,

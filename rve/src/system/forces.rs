@@ -11,7 +11,7 @@ use rayon::prelude::*;
 /// Pairs per block of the dissipation sums: each block is summed in pair order, the
 /// blocks in block order, whatever the number of threads (the parallel chunks are
 /// whole blocks), so the totals are bit-identical for any thread count.
-const BLOCK: usize = 256;
+pub(super) const BLOCK: usize = 256;
 
 impl<L: ContactLaw> System<L> {
     /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
@@ -23,10 +23,22 @@ impl<L: ContactLaw> System<L> {
     /// while evaluating, which adds to every particle in exactly the same order:
     /// bit-identical, one pass fewer.
     pub(super) fn compute_forces(&mut self, dt: f64) {
+        if self.virial {
+            self.pair_pass::<true>(dt);
+        } else {
+            self.pair_pass::<false>(dt);
+        }
+    }
+
+    /// [`Self::compute_forces`], with the virial summed per block if `VIRIAL` (a
+    /// parameter, not a flag tested per pair: the pass without it is the kernel alone).
+    fn pair_pass<const VIRIAL: bool>(&mut self, dt: f64) {
         let blocks = self.pairs.len().div_ceil(BLOCK);
         self.block_dissipation
             .resize(blocks, Dissipation::default());
         self.block_nudged.resize(blocks, false);
+        // Sized even when unused, so that it zips with the other per-block arrays.
+        self.block_virial.resize(blocks, Matrix3::zeros());
         let images = image_vectors(&self.cell);
         let ctx = PairContext {
             law: &self.law,
@@ -53,7 +65,7 @@ impl<L: ContactLaw> System<L> {
             force.fill(Vector3::zeros());
             torque.fill(Vector3::zeros());
             let mut nudged = false;
-            for (((pairs, out), nudge), (dis, block_nudged)) in self
+            for (((pairs, out), nudge), ((dis, block_nudged), virial)) in self
                 .pairs
                 .chunks_mut(BLOCK)
                 .zip(self.pair_force.chunks_mut(BLOCK))
@@ -61,13 +73,15 @@ impl<L: ContactLaw> System<L> {
                 .zip(
                     self.block_dissipation
                         .iter_mut()
-                        .zip(&mut self.block_nudged),
+                        .zip(&mut self.block_nudged)
+                        .zip(&mut self.block_virial),
                 )
             {
                 let mut d = Dissipation::default();
+                let mut w = Matrix3::zeros();
                 let mut in_block = false;
                 for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                    let outcome = ctx.evaluate(&kin, pair, o, nu, &mut d);
+                    let outcome = ctx.evaluate::<VIRIAL>(&kin, pair, o, nu, &mut d, &mut w);
                     if outcome == Outcome::Apart {
                         // Most pairs of a list are apart: nothing to add.
                         continue;
@@ -82,6 +96,9 @@ impl<L: ContactLaw> System<L> {
                 *dis = d;
                 *block_nudged = in_block;
                 nudged |= in_block;
+                if VIRIAL {
+                    *virial = w;
+                }
             }
             nudged
         } else {
@@ -93,22 +110,28 @@ impl<L: ContactLaw> System<L> {
                 .zip(self.pair_nudge.par_chunks_mut(chunk))
                 .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
                 .zip(self.block_nudged.par_chunks_mut(chunk / BLOCK))
-                .map(|((((pairs, out), nudge), dis), block_nudged)| {
+                .zip(self.block_virial.par_chunks_mut(chunk / BLOCK))
+                .map(|(((((pairs, out), nudge), dis), block_nudged), virial)| {
                     let mut nudged = false;
-                    for (((pairs, out), nudge), (dis, block_nudged)) in pairs
+                    for (((pairs, out), nudge), ((dis, block_nudged), virial)) in pairs
                         .chunks_mut(BLOCK)
                         .zip(out.chunks_mut(BLOCK))
                         .zip(nudge.chunks_mut(BLOCK))
-                        .zip(dis.iter_mut().zip(block_nudged))
+                        .zip(dis.iter_mut().zip(block_nudged).zip(virial))
                     {
                         let mut d = Dissipation::default();
+                        let mut w = Matrix3::zeros();
                         let mut in_block = false;
                         for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                            in_block |= ctx.evaluate(&kin, pair, o, nu, &mut d) == Outcome::Nudged;
+                            in_block |= ctx.evaluate::<VIRIAL>(&kin, pair, o, nu, &mut d, &mut w)
+                                == Outcome::Nudged;
                         }
                         *dis = d;
                         *block_nudged = in_block;
                         nudged |= in_block;
+                        if VIRIAL {
+                            *virial = w;
+                        }
                     }
                     nudged
                 })
@@ -216,22 +239,49 @@ struct PairContext<'a, L> {
 
 impl<L: ContactLaw> PairContext<'_, L> {
     /// Evaluate one pair into `o` (and `nu`, the position correction at touching or
-    /// parting), adding what it dissipated to `d`.
+    /// parting), adding what it dissipated to `d` and, if `VIRIAL`, its
+    /// virial `−l ⊗ f` to `w` if it is a contact now (within the law's reach: the
+    /// pairs and terms of [`System::stress_parts`]' own pass, where no law's reach
+    /// changes with the history the evaluation leaves).
     #[inline(always)]
-    fn evaluate(
+    fn evaluate<const VIRIAL: bool>(
         &self,
         k: &Kinematics,
         pair: &mut Pair<L::History>,
         o: &mut PairForce,
         nu: &mut Vector3<f64>,
         d: &mut Dissipation,
+        w: &mut Matrix3<f64>,
     ) -> Outcome {
-        let (law, dt) = (self.law, self.dt);
         let (i, j) = (pair.i as usize, pair.j as usize);
         let r = k.x[i] - k.x[j] - self.images[pair.shift as usize];
         let d2 = r.norm_squared();
         let touch = k.radius[i] + k.radius[j];
-        let reach = touch + law.reach(k.radius[i], k.radius[j], &pair.history);
+        let reach = touch + self.law.reach(k.radius[i], k.radius[j], &pair.history);
+        let outcome = self.force(k, (i, j), r, d2, (touch, reach), pair, o, nu, d);
+        if VIRIAL && outcome != Outcome::Apart && d2 < reach * reach {
+            *w -= r * o.force.transpose();
+        }
+        outcome
+    }
+
+    /// The force of one pair at separation `r` (`d2 = |r|²`) with the contact distance
+    /// `touch` and the law's `reach` beyond it, for [`Self::evaluate`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn force(
+        &self,
+        k: &Kinematics,
+        (i, j): (usize, usize),
+        r: Vector3<f64>,
+        d2: f64,
+        (touch, reach): (f64, f64),
+        pair: &mut Pair<L::History>,
+        o: &mut PairForce,
+        nu: &mut Vector3<f64>,
+        d: &mut Dissipation,
+    ) -> Outcome {
+        let (law, dt) = (self.law, self.dt);
         let prev_d2 = std::mem::replace(&mut pair.prev_d2, d2);
         let touched_before = prev_d2 < touch * touch;
         if d2 >= touch * touch {

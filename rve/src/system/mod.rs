@@ -78,6 +78,11 @@ pub struct System<L: ContactLaw> {
     block_dissipation: Vec<Dissipation>,
     /// Whether a pair of the block set a position correction in the last step.
     block_nudged: Vec<bool>,
+    /// [`Options::virial`].
+    virial: bool,
+    /// The contact virial `−Σ_c l ⊗ f` of the last force evaluation, per block of
+    /// pairs (empty unless `virial`).
+    block_virial: Vec<Matrix3<f64>>,
     /// What the contacts dissipated since the start.
     dissipated: Dissipation,
     /// Reduced positions and cell at the last build, for the rebuild criterion.
@@ -133,6 +138,8 @@ impl<L: ContactLaw> System<L> {
             w_pred: vec![Vector3::zeros(); n],
             block_dissipation: Vec::new(),
             block_nudged: Vec::new(),
+            virial: options.virial,
+            block_virial: Vec::new(),
             dissipated: Dissipation::default(),
             s_at_build: Vec::new(),
             h_at_build_inv: Matrix3::identity(),

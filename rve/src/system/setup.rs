@@ -48,6 +48,11 @@ pub struct Options {
     /// forces summed in one pass (bit-identical either way). A small RVE in a
     /// sweep runs beside others that keep the other threads busy.
     pub parallel_min_pairs: usize,
+    /// Sum the contact virial in the force pass, for [`System::stress_parts`] after
+    /// every step (a servo reads it each step). Off, the pass skips the nine products
+    /// per contact and `stress_parts` sums the virial in a pass of its own, as LAMMPS
+    /// sums its virial only on the steps that output it.
+    pub virial: bool,
 }
 
 impl Default for Options {
@@ -57,6 +62,7 @@ impl Default for Options {
             skin_fraction: 0.1,
             sort_particles: true,
             parallel_min_pairs: 8192,
+            virial: true,
         }
     }
 }
