@@ -81,7 +81,7 @@ pub struct System<L: ContactLaw> {
     /// [`Options::virial`].
     virial: bool,
     /// The contact virial `−Σ_c l ⊗ f` of the last force evaluation, per block of
-    /// pairs (empty unless `virial`).
+    /// pairs (zeros, and not read, unless `virial`).
     block_virial: Vec<Matrix3<f64>>,
     /// What the contacts dissipated since the start.
     dissipated: Dissipation,

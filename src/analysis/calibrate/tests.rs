@@ -182,6 +182,65 @@ fn drucker_prager_recovers_a_state_from_its_triaxial_and_oedometric_paths() {
     assert!(oed_error.volumetric_end < 1e-4, "{oed_error:?}");
 }
 
+/// Drucker–Prager per state with a softening still under way at the path's end: the
+/// law of the test above with r_s = 0.5 (ξ_s = 2), so that the paths see under a tenth of
+/// the drop to η_cs. One path cannot tell η_cs from the rate then: fitted freely, the
+/// peaked law is refused and the plateau law cannot follow the softening. With the
+/// class's η_cs given (its envelope's M, here the truth's) the set recovers every other
+/// parameter within 1e-3 relative (the same integrator), η_cs is the class's exactly
+/// and carries no uncertainty of its own, and the residual is below 1e-4; without it
+/// the residual is at least ten times that (measured: 2.4e-14 against 3.9e-3).
+#[test]
+fn drucker_prager_per_state_takes_its_class_critical_ratio_when_the_softening_is_unfinished() {
+    let truth = drucker_prager::Hardening {
+        r_s: 0.5,
+        ..peaked(20.0)
+    };
+    let m = drucker_prager::Point {
+        law: truth,
+        k: 3e4,
+        g: 2e4,
+        p: 100.0,
+        q: 0.0,
+        xi: 0.0,
+    };
+    let tri = synthetic(m.clone(), Test::Triaxial, 0.1, 0.0, 400, 0.6);
+    let oed = oedometric(m, 0.02, 200, 0.6);
+    let class = |eta| Envelope {
+        eta,
+        a: 20.0,
+        a_err: 1.5,
+    };
+    let with =
+        drucker_prager::calibrate("p100", &[&tri, &oed], &[], Some(class(Some(1.0)))).unwrap();
+    assert_recovered(&with.law, &truth);
+    assert_eq!(with.law.eta_cs, 1.0);
+    let eta_cs = with
+        .parameters
+        .iter()
+        .find(|p| p.symbol == "eta_cs")
+        .unwrap();
+    assert_eq!(eta_cs.uncertainty, None);
+    assert!(
+        with.quality.rms_residual < 1e-4,
+        "{}",
+        with.quality.rms_residual
+    );
+    let without = drucker_prager::calibrate("p100", &[&tri, &oed], &[], Some(class(None))).unwrap();
+    eprintln!(
+        "rms residual with the class's η_cs {:.1e}, without {:.1e} (η_cs {:.3}, r_s {:.3})",
+        with.quality.rms_residual,
+        without.quality.rms_residual,
+        without.law.eta_cs,
+        without.law.r_s
+    );
+    assert!(
+        without.quality.rms_residual > 10.0 * with.quality.rms_residual,
+        "without the class's η_cs: {}",
+        without.quality.rms_residual
+    );
+}
+
 /// A set per state needs a triaxial path (the strength): an oedometer alone is refused
 /// with the paths named.
 #[test]
