@@ -134,6 +134,21 @@ fn oedometric<M: Material>(mat: M, strain: f64, rows: usize, e0: f64) -> Element
     path
 }
 
+/// A state at p = 100 (K = 3e4, G = 2e4) of the law `truth`: its triaxial path to
+/// ε_a = 0.1 in 400 rows and its oedometric one to 0.02 in 200.
+fn state_paths(truth: drucker_prager::Hardening) -> (ElementPath, ElementPath) {
+    let m = drucker_prager::Point {
+        law: truth,
+        k: 3e4,
+        g: 2e4,
+        p: 100.0,
+        q: 0.0,
+        xi: 0.0,
+    };
+    let tri = synthetic(m.clone(), Test::Triaxial, 0.1, 0.0, 400, 0.6);
+    (tri, oedometric(m, 0.02, 200, 0.6))
+}
+
 /// Drucker–Prager per state (`calibration.drucker_prager_states`): the state's triaxial
 /// path and its oedometric path (to ε_a = 0.02, 200 rows, past first yield: q/p climbs
 /// to the cone) fitted together, the attraction given (a cohesive law, a = 20 at
@@ -144,16 +159,7 @@ fn oedometric<M: Material>(mat: M, strain: f64, rows: usize, e0: f64) -> Element
 #[test]
 fn drucker_prager_recovers_a_state_from_its_triaxial_and_oedometric_paths() {
     let truth = peaked(20.0);
-    let m = drucker_prager::Point {
-        law: truth,
-        k: 3e4,
-        g: 2e4,
-        p: 100.0,
-        q: 0.0,
-        xi: 0.0,
-    };
-    let tri = synthetic(m.clone(), Test::Triaxial, 0.1, 0.0, 400, 0.6);
-    let oed = oedometric(m, 0.02, 200, 0.6);
+    let (tri, oed) = state_paths(truth);
     let eta_end = oed.q.last().unwrap() / oed.p.last().unwrap();
     assert!(
         eta_end > truth.eta0 + 0.1,
@@ -196,16 +202,7 @@ fn drucker_prager_per_state_takes_its_class_critical_ratio_when_the_softening_is
         r_s: 0.5,
         ..peaked(20.0)
     };
-    let m = drucker_prager::Point {
-        law: truth,
-        k: 3e4,
-        g: 2e4,
-        p: 100.0,
-        q: 0.0,
-        xi: 0.0,
-    };
-    let tri = synthetic(m.clone(), Test::Triaxial, 0.1, 0.0, 400, 0.6);
-    let oed = oedometric(m, 0.02, 200, 0.6);
+    let (tri, oed) = state_paths(truth);
     let class = |eta| Envelope {
         eta,
         a: 20.0,
