@@ -303,6 +303,52 @@ fn one_and_two_threads_agree_bit_for_bit() {
     );
 }
 
+/// A shared-out step sums each particle's forces by segments of the pair list (its own
+/// segment's pairs, then those of the others), a different order from the plain sum in
+/// pair order of a step on one task: the two must agree to rounding. A sum of m terms
+/// in two orders differs by at most 2 (m − 1) ε Σ|f| (Higham, *Accuracy and Stability
+/// of Numerical Algorithms*, §4.2); asserted per particle with its contacts' m and Σ|f|.
+#[test]
+fn forces_summed_by_segments_are_the_plain_sums_to_rounding() {
+    let build = |parallel_min_pairs| {
+        let pack = pack_n1000();
+        let options = Options {
+            parallel_min_pairs,
+            ..Options::default()
+        };
+        System::new(pack.particles, pack.cell, frictional(), options).unwrap()
+    };
+    // 4670 pairs: one segment by default, three shared out.
+    let (plain, cut) = (build(usize::MAX), build(0));
+    let snapshot = plain.snapshot();
+    let n = plain.particles.len();
+    let (mut terms, mut scale) = (vec![0usize; n], vec![0.0f64; n]);
+    for c in &snapshot.contacts {
+        for k in [c.i, c.j] {
+            terms[k] += 1;
+            scale[k] += c.force.norm();
+        }
+    }
+    let mut reordered = 0;
+    for k in 0..n {
+        let (a, b) = (plain.particles.force[k], cut.particles.force[k]);
+        let bound = 2.0 * terms[k].saturating_sub(1) as f64 * f64::EPSILON * scale[k];
+        assert!(
+            (a - b).amax() <= bound,
+            "particle {k}: {a:?} against {b:?}, bound {bound:e}"
+        );
+        reordered += (a != b) as usize;
+    }
+    // Otherwise the segments were not in play.
+    assert!(reordered > 0, "no particle's sum changed order");
+    let net: Vector3<f64> = cut.particles.force.iter().sum();
+    let total: f64 = scale.iter().sum();
+    assert!(
+        net.amax() <= 1e-13 * total,
+        "net force {net:?} of Σ|f| {total:e}"
+    );
+}
+
 /// Gross sliding: once sliding, the tangential force is μ_d f_n at every step (the
 /// lecture's μ_sd rule). Elastic normal law, so no touching/parting correction enters.
 #[test]

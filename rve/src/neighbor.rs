@@ -196,29 +196,6 @@ pub fn carry_over<H: Copy, D: Copy + Default>(
     data
 }
 
-/// For each particle, the pairs it belongs to, in a fixed order (a CSR list). Entry
-/// `2·pair + 1` marks the `j` side. Summing through it gives forces that do not depend
-/// on the number of threads.
-pub fn particle_incidence<H>(n: usize, pairs: &[Pair<H>]) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; n + 1];
-    for p in pairs {
-        start[p.i as usize + 1] += 1;
-        start[p.j as usize + 1] += 1;
-    }
-    for k in 0..n {
-        start[k + 1] += start[k];
-    }
-    let mut fill = start.clone();
-    let mut entries = vec![0u32; 2 * pairs.len()];
-    for (k, p) in pairs.iter().enumerate() {
-        entries[fill[p.i as usize] as usize] = 2 * k as u32;
-        fill[p.i as usize] += 1;
-        entries[fill[p.j as usize] as usize] = 2 * k as u32 + 1;
-        fill[p.j as usize] += 1;
-    }
-    (start, entries)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -342,8 +342,9 @@ fn the_energy_balance_closes_with_every_law() {
 /// the largest diagonal component of the sum (repulsive, mostly normal forces), so the
 /// two sums can differ by no more than about 1.5e-5 of it if every particle were
 /// corrected at once; 1e-5 is asserted, and a few particles per step are corrected
-/// (the printed figures). Two threads (every pass shared out) give the pass's sum bit
-/// for bit.
+/// (the printed figures). Two threads with every pass shared out give the pass's sum
+/// bit for bit (these 64 spheres are one segment of the pair list: the sums across
+/// segments are tests/periodic.rs').
 #[test]
 fn the_virial_of_the_force_pass_is_the_one_at_the_positions() {
     let options = |virial| Options {

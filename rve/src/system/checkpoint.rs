@@ -11,7 +11,7 @@
 //! reference of the rebuild criterion. What is read between steps: the per-block virial
 //! of the last evaluation (taken at the positions before the step's position
 //! corrections, so not recomputable from the state). Rebuilt on restore: the
-//! per-particle incidence lists (a function of the pair list). Not state: the per-block
+//! segments of the pair list and their cross entries (a function of the list). Not state: the per-block
 //! dissipation of the last step (every block is overwritten by the next force
 //! evaluation before it is read).
 //!
@@ -19,11 +19,12 @@
 //! value (NaN and ±∞ included) comes back with the same bits.
 
 use super::forces::BLOCK;
+use super::segments::Segments;
 use super::{Counters, System};
 use crate::cell::Cell;
 use crate::contact::{ContactLaw, Dissipation, PairForce};
 use crate::error::EngineError;
-use crate::neighbor::{particle_incidence, Pair};
+use crate::neighbor::Pair;
 use crate::particles::Particles;
 use nalgebra::{Matrix3, Vector3};
 use serde::de::DeserializeOwned;
@@ -136,7 +137,13 @@ impl<L: ContactLaw> System<L> {
                 bad.i, bad.j
             )));
         }
-        let (start, entries) = particle_incidence(n, &s.pairs);
+        // The segments of the sums are cut along the list's order.
+        if s.pairs
+            .windows(2)
+            .any(|w| (w[0].i, w[0].j) >= (w[1].i, w[1].j))
+        {
+            return Err(corrupt("pair list out of order"));
+        }
         self.particles = s.particles;
         self.cell = s.cell;
         self.velocity_gradient = s.velocity_gradient;
@@ -150,8 +157,7 @@ impl<L: ContactLaw> System<L> {
         self.pairs = s.pairs;
         self.pair_force = s.pair_force;
         self.pair_nudge = s.pair_nudge;
-        self.incidence_start = start;
-        self.incidence = entries;
+        self.segments = Segments::new(n, &self.pairs, self.shared());
         self.v_pred = s.v_pred;
         self.w_pred = s.w_pred;
         self.block_dissipation.clear();

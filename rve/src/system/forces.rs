@@ -1,8 +1,10 @@
-//! The force evaluation: each pair once into a per-pair array, then per-particle sums
-//! in a fixed order; the impulse corrections at touching and parting; the energy the
+//! The force evaluation: each pair once into a per-pair array and onto the particles
+//! its segment of the pair list owns, then the entries across segments: per-particle
+//! sums in a fixed order; the impulse corrections at touching and parting; the energy the
 //! contacts dissipated, summed in blocks of pairs in a fixed order.
 
-use super::{chunk_len, System};
+use super::segments::cut;
+use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
 use nalgebra::{Matrix3, Vector3};
@@ -14,14 +16,13 @@ use rayon::prelude::*;
 pub(super) const BLOCK: usize = 256;
 
 impl<L: ContactLaw> System<L> {
-    /// Evaluate every pair, then sum per particle. `dt` is the spring increment time
-    /// (zero for the evaluation at set-up, which dissipates nothing).
+    /// Evaluate every pair and sum the forces per particle. `dt` is the spring
+    /// increment time (zero for the evaluation at set-up, which dissipates nothing).
     ///
-    /// With several threads the pairs are evaluated in parallel into `pair_force` and
-    /// each particle then sums its own pairs in pair order. With one thread (or fewer
-    /// than `Options::parallel_min_pairs` pairs) the same sums are made by scattering in pair order
-    /// while evaluating, which adds to every particle in exactly the same order:
-    /// bit-identical, one pass fewer.
+    /// Each segment of the pair list (`segments.rs`) is one task: it evaluates its
+    /// pairs into `pair_force` and adds them to the particles it owns in pair order;
+    /// the cross entries are summed after all of them. The tasks run side by side on
+    /// several threads, in order on one, with the same sums.
     pub(super) fn compute_forces(&mut self, dt: f64) {
         if self.virial {
             self.pair_pass::<true>(dt);
@@ -39,6 +40,12 @@ impl<L: ContactLaw> System<L> {
         self.block_nudged.resize(blocks, false);
         // Sized even when unused, so that it zips with the other per-block arrays.
         self.block_virial.resize(blocks, Matrix3::zeros());
+        let p = &mut self.particles;
+        if self.pairs.is_empty() {
+            p.force.fill(Vector3::zeros());
+            p.torque.fill(Vector3::zeros());
+            return;
+        }
         let images = image_vectors(&self.cell);
         let ctx = PairContext {
             law: &self.law,
@@ -48,8 +55,6 @@ impl<L: ContactLaw> System<L> {
             booked: self.law.viscous() && dt > 0.0,
             dt,
         };
-        let alone = rayon::current_num_threads() == 1 || !self.shared();
-        let p = &mut self.particles;
         let kin = Kinematics {
             x: &p.x,
             v: &p.v,
@@ -60,111 +65,65 @@ impl<L: ContactLaw> System<L> {
             inv_mass: &p.inv_mass,
             half_dt: 0.5 * dt,
         };
-        let nudged = if alone {
-            let (force, torque) = (&mut p.force, &mut p.torque);
-            force.fill(Vector3::zeros());
-            torque.fill(Vector3::zeros());
-            let mut nudged = false;
-            for (((pairs, out), nudge), ((dis, block_nudged), virial)) in self
-                .pairs
-                .chunks_mut(BLOCK)
-                .zip(self.pair_force.chunks_mut(BLOCK))
-                .zip(self.pair_nudge.chunks_mut(BLOCK))
-                .zip(
-                    self.block_dissipation
-                        .iter_mut()
-                        .zip(&mut self.block_nudged)
-                        .zip(&mut self.block_virial),
-                )
-            {
-                let mut d = Dissipation::default();
-                let mut w = Matrix3::zeros();
-                let mut in_block = false;
-                for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                    let outcome = ctx.evaluate::<VIRIAL>(&kin, pair, o, nu, &mut d, &mut w);
-                    if outcome == Outcome::Apart {
-                        // Most pairs of a list are apart: nothing to add.
-                        continue;
+        let seg = &self.segments;
+        let (len, per) = (seg.len, seg.blocks());
+        let mut tasks: Vec<Segment<L::History>> = self
+            .pairs
+            .chunks_mut(len)
+            .zip(self.pair_force.chunks_mut(len))
+            .zip(self.pair_nudge.chunks_mut(len))
+            .zip(self.block_dissipation.chunks_mut(per))
+            .zip(self.block_nudged.chunks_mut(per))
+            .zip(self.block_virial.chunks_mut(per))
+            .zip(
+                cut(&mut p.force, &seg.first)
+                    .into_iter()
+                    .zip(cut(&mut p.torque, &seg.first)),
+            )
+            .zip(&seg.first)
+            .map(
+                |(
+                    ((((((pairs, out), nudge), dissipation), nudged), virial), (force, torque)),
+                    &first,
+                )| {
+                    Segment {
+                        pairs,
+                        out,
+                        nudge,
+                        dissipation,
+                        nudged,
+                        virial,
+                        force,
+                        torque,
+                        first: first as usize,
                     }
-                    in_block |= outcome == Outcome::Nudged;
-                    let (i, j) = (pair.i as usize, pair.j as usize);
-                    force[i] += o.force;
-                    torque[i] += o.torque_i;
-                    force[j] -= o.force;
-                    torque[j] += o.torque_j;
-                }
-                *dis = d;
-                *block_nudged = in_block;
-                nudged |= in_block;
-                if VIRIAL {
-                    *virial = w;
+                },
+            )
+            .collect();
+        let run = |task: &mut Segment<L::History>| ctx.segment::<VIRIAL>(&kin, task);
+        // Not `any`: every task must run.
+        let nudged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
+            tasks.iter_mut().map(run).fold(false, |a, b| a | b)
+        } else {
+            tasks.par_iter_mut().map(run).reduce(|| false, |a, b| a | b)
+        };
+        drop(tasks);
+        let pf = &self.pair_force;
+        for (&q, w) in seg.cross.iter().zip(seg.start.windows(2)) {
+            let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
+            for &e in &seg.entries[w[0] as usize..w[1] as usize] {
+                let o = &pf[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    f += o.force;
+                    t += o.torque_i;
+                } else {
+                    f -= o.force;
+                    t += o.torque_j;
                 }
             }
-            nudged
-        } else {
-            let chunk = chunk_len(self.pairs.len()).next_multiple_of(BLOCK);
-            let nudged = self
-                .pairs
-                .par_chunks_mut(chunk)
-                .zip(self.pair_force.par_chunks_mut(chunk))
-                .zip(self.pair_nudge.par_chunks_mut(chunk))
-                .zip(self.block_dissipation.par_chunks_mut(chunk / BLOCK))
-                .zip(self.block_nudged.par_chunks_mut(chunk / BLOCK))
-                .zip(self.block_virial.par_chunks_mut(chunk / BLOCK))
-                .map(|(((((pairs, out), nudge), dis), block_nudged), virial)| {
-                    let mut nudged = false;
-                    for (((pairs, out), nudge), ((dis, block_nudged), virial)) in pairs
-                        .chunks_mut(BLOCK)
-                        .zip(out.chunks_mut(BLOCK))
-                        .zip(nudge.chunks_mut(BLOCK))
-                        .zip(dis.iter_mut().zip(block_nudged).zip(virial))
-                    {
-                        let mut d = Dissipation::default();
-                        let mut w = Matrix3::zeros();
-                        let mut in_block = false;
-                        for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
-                            in_block |= ctx.evaluate::<VIRIAL>(&kin, pair, o, nu, &mut d, &mut w)
-                                == Outcome::Nudged;
-                        }
-                        *dis = d;
-                        *block_nudged = in_block;
-                        nudged |= in_block;
-                        if VIRIAL {
-                            *virial = w;
-                        }
-                    }
-                    nudged
-                })
-                .reduce(|| false, |a, b| a || b);
-            let pf = &self.pair_force;
-            let start = &self.incidence_start;
-            let entries = &self.incidence;
-            let chunk = chunk_len(p.len());
-            p.force
-                .par_chunks_mut(chunk)
-                .zip(p.torque.par_chunks_mut(chunk))
-                .enumerate()
-                .for_each(|(c, (f, t))| {
-                    for k in 0..f.len() {
-                        let i = c * chunk + k;
-                        let mut fi = Vector3::zeros();
-                        let mut ti = Vector3::zeros();
-                        for &e in &entries[start[i] as usize..start[i + 1] as usize] {
-                            let q = &pf[(e >> 1) as usize];
-                            if e & 1 == 0 {
-                                fi += q.force;
-                                ti += q.torque_i;
-                            } else {
-                                fi -= q.force;
-                                ti += q.torque_j;
-                            }
-                        }
-                        f[k] = fi;
-                        t[k] = ti;
-                    }
-                });
-            nudged
-        };
+            p.force[q as usize] += f;
+            p.torque[q as usize] += t;
+        }
         if nudged {
             self.apply_nudges();
         }
@@ -225,6 +184,20 @@ enum Outcome {
     Nudged,
 }
 
+/// One segment's share of the pass: its pairs, their outputs and blocks, and the
+/// particles it owns (from `first`).
+struct Segment<'a, H> {
+    pairs: &'a mut [Pair<H>],
+    out: &'a mut [PairForce],
+    nudge: &'a mut [Vector3<f64>],
+    dissipation: &'a mut [Dissipation],
+    nudged: &'a mut [bool],
+    virial: &'a mut [Matrix3<f64>],
+    force: &'a mut [Vector3<f64>],
+    torque: &'a mut [Vector3<f64>],
+    first: usize,
+}
+
 /// What every pair evaluation of one step shares.
 struct PairContext<'a, L> {
     law: &'a L,
@@ -238,6 +211,57 @@ struct PairContext<'a, L> {
 }
 
 impl<L: ContactLaw> PairContext<'_, L> {
+    /// Evaluate a segment's pairs, block by block, adding their forces to the
+    /// particles it owns in pair order (the cross entries are left to the caller);
+    /// whether a pair set a position correction.
+    fn segment<const VIRIAL: bool>(&self, k: &Kinematics, s: &mut Segment<L::History>) -> bool {
+        s.force.fill(Vector3::zeros());
+        s.torque.fill(Vector3::zeros());
+        let (first, end) = (s.first, s.first + s.force.len());
+        let mut nudged = false;
+        for (((pairs, out), nudge), ((dis, block_nudged), virial)) in s
+            .pairs
+            .chunks_mut(BLOCK)
+            .zip(s.out.chunks_mut(BLOCK))
+            .zip(s.nudge.chunks_mut(BLOCK))
+            .zip(
+                s.dissipation
+                    .iter_mut()
+                    .zip(s.nudged.iter_mut())
+                    .zip(s.virial.iter_mut()),
+            )
+        {
+            let mut d = Dissipation::default();
+            let mut w = Matrix3::zeros();
+            let mut in_block = false;
+            for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
+                let outcome = self.evaluate::<VIRIAL>(k, pair, o, nu, &mut d, &mut w);
+                if outcome == Outcome::Apart {
+                    // Most pairs of a list are apart: nothing to add.
+                    continue;
+                }
+                in_block |= outcome == Outcome::Nudged;
+                // i ≥ first by the cut; j > i.
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                if i < end {
+                    s.force[i - first] += o.force;
+                    s.torque[i - first] += o.torque_i;
+                }
+                if j < end {
+                    s.force[j - first] -= o.force;
+                    s.torque[j - first] += o.torque_j;
+                }
+            }
+            *dis = d;
+            *block_nudged = in_block;
+            nudged |= in_block;
+            if VIRIAL {
+                *virial = w;
+            }
+        }
+        nudged
+    }
+
     /// Evaluate one pair into `o` (and `nu`, the position correction at touching or
     /// parting), adding what it dissipated to `d` and, if `VIRIAL`, its
     /// virial `−l ⊗ f` to `w` if it is a contact now (within the law's reach: the

@@ -9,15 +9,17 @@
 //! 4. forces (springs from the half-step velocities, dashpots from predicted ones);
 //! 5. half kick, with the `−L v'` term taken implicitly: `v' = (I + dt/2 L)⁻¹ (…)`.
 //!
-//! Forces are evaluated once per contact into a per-pair array (in parallel), then each
-//! particle sums its own contacts in a fixed order: no atomics, and results are bitwise
-//! independent of the number of threads.
+//! Forces are evaluated once per contact into a per-pair array, segment by segment of
+//! the pair list (in parallel), each segment adding them to the particles it owns, then
+//! the few contributions across segments: sums in a fixed order, no atomics, and
+//! results bitwise independent of the number of threads.
 
 mod checkpoint;
 mod diagnostics;
 mod erased;
 mod forces;
 mod rebuild;
+mod segments;
 mod setup;
 
 pub use erased::{Built, Law, Rve};
@@ -30,6 +32,7 @@ use crate::neighbor::Pair;
 use crate::particles::Particles;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
+use segments::Segments;
 use setup::{chunk_len, sort_along_curve, validate_particles};
 
 /// Counters of the engine's work.
@@ -70,8 +73,8 @@ pub struct System<L: ContactLaw> {
     /// Per pair, `m Δx` of i (j gets the opposite): the position error of the leapfrog
     /// when a jumping force starts or stops inside a step (zero otherwise).
     pair_nudge: Vec<Vector3<f64>>,
-    incidence_start: Vec<u32>,
-    incidence: Vec<u32>,
+    /// How the pair list is cut for the per-particle sums (a function of the list).
+    segments: Segments,
     v_pred: Vec<Vector3<f64>>,
     w_pred: Vec<Vector3<f64>>,
     /// What the contacts dissipated during the last step, per block of pairs.
@@ -132,8 +135,7 @@ impl<L: ContactLaw> System<L> {
             pairs: Vec::new(),
             pair_force: Vec::new(),
             pair_nudge: Vec::new(),
-            incidence_start: vec![0; n + 1],
-            incidence: Vec::new(),
+            segments: Segments::default(),
             v_pred: vec![Vector3::zeros(); n],
             w_pred: vec![Vector3::zeros(); n],
             block_dissipation: Vec::new(),

@@ -1,10 +1,11 @@
 //! The neighbour list's upkeep: when to rebuild (displacement since the last build
 //! against the skin), and the rebuild itself with the contact history carried over.
 
+use super::segments::Segments;
 use super::System;
 use crate::contact::ContactLaw;
 use crate::error::EngineError;
-use crate::neighbor::{build_pairs, carry_over, particle_incidence};
+use crate::neighbor::{build_pairs, carry_over};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
@@ -98,9 +99,7 @@ impl<L: ContactLaw> System<L> {
         self.pair_force = carry_over(&self.pairs, &self.pair_force, &mut pairs);
         self.pairs = pairs;
         self.pair_nudge = vec![Vector3::zeros(); self.pairs.len()];
-        let (start, entries) = particle_incidence(self.particles.len(), &self.pairs);
-        self.incidence_start = start;
-        self.incidence = entries;
+        self.segments = Segments::new(self.particles.len(), &self.pairs, self.shared());
         self.s_at_build = self
             .particles
             .x
