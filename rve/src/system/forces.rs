@@ -108,22 +108,7 @@ impl<L: ContactLaw> System<L> {
             tasks.par_iter_mut().map(run).reduce(|| false, |a, b| a | b)
         };
         drop(tasks);
-        let pf = &self.pair_force;
-        for (&q, w) in seg.cross.iter().zip(seg.start.windows(2)) {
-            let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
-            for &e in &seg.entries[w[0] as usize..w[1] as usize] {
-                let o = &pf[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    f += o.force;
-                    t += o.torque_i;
-                } else {
-                    f -= o.force;
-                    t += o.torque_j;
-                }
-            }
-            p.force[q as usize] += f;
-            p.torque[q as usize] += t;
-        }
+        seg.add_cross(&self.pair_force, &mut p.force, &mut p.torque);
         if nudged {
             self.apply_nudges();
         }

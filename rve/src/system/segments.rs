@@ -15,7 +15,9 @@
 //! segments.
 
 use super::forces::BLOCK;
+use crate::contact::PairForce;
 use crate::neighbor::Pair;
+use nalgebra::Vector3;
 
 /// Pairs per segment of a shared-out step: 8 blocks, small enough that 2 threads share
 /// N = 8000 (36 500 pairs, 18 segments) evenly, large enough that a segment's
@@ -32,11 +34,11 @@ pub(super) struct Segments {
     /// The first particle each segment owns, then the number of particles.
     pub(super) first: Vec<u32>,
     /// The particles with cross entries, in increasing order.
-    pub(super) cross: Vec<u32>,
+    cross: Vec<u32>,
     /// `cross[c]`'s entries are `entries[start[c]..start[c + 1]]`.
-    pub(super) start: Vec<u32>,
+    start: Vec<u32>,
     /// `2 k` if the particle is `i` of pair `k`, `2 k + 1` if it is `j`; in pair order.
-    pub(super) entries: Vec<u32>,
+    entries: Vec<u32>,
 }
 
 impl Segments {
@@ -79,6 +81,31 @@ impl Segments {
             cross,
             start,
             entries: found.into_iter().map(|(_, e)| e).collect(),
+        }
+    }
+
+    /// Add each particle's cross entries of `pair_force` to its sums: their own sum in
+    /// pair order, then added, so that no thread's order enters.
+    pub(super) fn add_cross(
+        &self,
+        pair_force: &[PairForce],
+        force: &mut [Vector3<f64>],
+        torque: &mut [Vector3<f64>],
+    ) {
+        for (&q, w) in self.cross.iter().zip(self.start.windows(2)) {
+            let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
+            for &e in &self.entries[w[0] as usize..w[1] as usize] {
+                let o = &pair_force[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    f += o.force;
+                    t += o.torque_i;
+                } else {
+                    f -= o.force;
+                    t += o.torque_j;
+                }
+            }
+            force[q as usize] += f;
+            torque[q as usize] += t;
         }
     }
 
