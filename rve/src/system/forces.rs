@@ -108,7 +108,8 @@ impl<L: ContactLaw> System<L> {
             tasks.par_iter_mut().map(run).reduce(|| false, |a, b| a | b)
         };
         drop(tasks);
-        seg.add_cross(&self.pair_force, &mut p.force, &mut p.torque);
+        self.segments
+            .add_cross(&self.pair_force, &mut p.force, &mut p.torque);
         if nudged {
             self.apply_nudges();
         }

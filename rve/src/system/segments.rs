@@ -35,10 +35,13 @@ pub(super) struct Segments {
     pub(super) first: Vec<u32>,
     /// The particles with cross entries, in increasing order.
     cross: Vec<u32>,
-    /// `cross[c]`'s entries are `entries[start[c]..start[c + 1]]`.
-    start: Vec<u32>,
-    /// `2 k` if the particle is `i` of pair `k`, `2 k + 1` if it is `j`; in pair order.
+    /// The cross entries in pair order: `2 k` if the particle is `i` of pair `k`,
+    /// `2 k + 1` if it is `j`.
     entries: Vec<u32>,
+    /// For each entry, its particle's index in `cross`.
+    slot: Vec<u32>,
+    /// Each cross particle's sums of force and torque (scratch of every step).
+    sums: Vec<[Vector3<f64>; 2]>,
 }
 
 impl Segments {
@@ -65,45 +68,46 @@ impl Segments {
                 }
             }
         }
-        // Stable: each particle's entries stay in pair order.
-        found.sort_by_key(|&(particle, _)| particle);
-        let (mut cross, mut start) = (Vec::new(), Vec::new());
-        for (c, &(particle, _)) in found.iter().enumerate() {
-            if cross.last() != Some(&particle) {
-                cross.push(particle);
-                start.push(c as u32);
-            }
-        }
-        start.push(found.len() as u32);
+        let mut cross: Vec<u32> = found.iter().map(|&(particle, _)| particle).collect();
+        cross.sort_unstable();
+        cross.dedup();
+        let slot = found
+            .iter()
+            .map(|&(particle, _)| cross.partition_point(|&q| q < particle) as u32)
+            .collect();
         Self {
             len,
             first,
+            sums: vec![[Vector3::zeros(); 2]; cross.len()],
             cross,
-            start,
             entries: found.into_iter().map(|(_, e)| e).collect(),
+            slot,
         }
     }
 
     /// Add each particle's cross entries of `pair_force` to its sums: their own sum in
-    /// pair order, then added, so that no thread's order enters.
+    /// pair order, then added, so that no thread's order enters. The entries are read
+    /// in pair order (the per-pair forces stream; at N = 64 000 they are 21 MB), the
+    /// sums they go to are the smaller array.
     pub(super) fn add_cross(
-        &self,
+        &mut self,
         pair_force: &[PairForce],
         force: &mut [Vector3<f64>],
         torque: &mut [Vector3<f64>],
     ) {
-        for (&q, w) in self.cross.iter().zip(self.start.windows(2)) {
-            let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
-            for &e in &self.entries[w[0] as usize..w[1] as usize] {
-                let o = &pair_force[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    f += o.force;
-                    t += o.torque_i;
-                } else {
-                    f -= o.force;
-                    t += o.torque_j;
-                }
+        self.sums.fill([Vector3::zeros(); 2]);
+        for (&e, &c) in self.entries.iter().zip(&self.slot) {
+            let o = &pair_force[(e >> 1) as usize];
+            let [f, t] = &mut self.sums[c as usize];
+            if e & 1 == 0 {
+                *f += o.force;
+                *t += o.torque_i;
+            } else {
+                *f -= o.force;
+                *t += o.torque_j;
             }
+        }
+        for (&q, [f, t]) in self.cross.iter().zip(&self.sums) {
             force[q as usize] += f;
             torque[q as usize] += t;
         }
@@ -163,14 +167,12 @@ mod tests {
         assert_eq!((s.first[0], *s.first.last().unwrap()), (0, n));
         assert!(s.first.windows(2).all(|w| w[0] <= w[1]));
         let mut ends = vec![0u32; 2 * pairs.len()];
-        for (c, &p) in s.cross.iter().enumerate() {
-            let own = &s.entries[s.start[c] as usize..s.start[c + 1] as usize];
-            assert!(own.windows(2).all(|w| w[0] < w[1]), "pair order");
-            for &e in own {
-                let q = &pairs[(e >> 1) as usize];
-                assert_eq!(if e & 1 == 0 { q.i } else { q.j }, p);
-                ends[e as usize] += 1;
-            }
+        assert!(s.entries.windows(2).all(|w| w[0] < w[1]), "pair order");
+        assert!(s.cross.windows(2).all(|w| w[0] < w[1]));
+        for (&e, &c) in s.entries.iter().zip(&s.slot) {
+            let q = &pairs[(e >> 1) as usize];
+            assert_eq!(if e & 1 == 0 { q.i } else { q.j }, s.cross[c as usize]);
+            ends[e as usize] += 1;
         }
         for (k, q) in pairs.iter().enumerate() {
             let owned = s.first[k / SEGMENT]..s.first[k / SEGMENT + 1];
