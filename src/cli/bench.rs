@@ -42,6 +42,13 @@ pub struct BenchArgs {
     /// threads (the 1-thread run is the baseline of the ratio).
     #[arg(long)]
     pub cg: bool,
+    /// Benchmark the threads instead: the scene on 1 thread and on --threads threads,
+    /// in alternating bursts in the same process (ten each, --work / 10 particle-steps a
+    /// burst), so that both see the same load of a shared machine; prints the rates and
+    /// the median of the bursts' ratios, and fails if the two runs' states differ in any
+    /// bit at the end.
+    #[arg(long)]
+    pub scaling: bool,
 }
 
 /// The benchmark's contact law (LAMMPS `gran/hooke/history 1e5 NULL 200 NULL 0.5 1`:
@@ -332,12 +339,113 @@ fn run_kernels(args: &BenchArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// Bursts of each thread count in `grainlaw bench --scaling`.
+const BURSTS: usize = 10;
+
+/// The per-burst rates (particle-steps per second, all threads together) of the scene on
+/// one thread and on `threads`, the bursts of `steps` alternating (in turn first, so that
+/// a drift of the machine's load falls on both). The two systems start from the same
+/// packing and must end in the same state, bit for bit.
+fn scaling(
+    pack: &Packing,
+    threads: usize,
+    bursts: usize,
+    steps: u64,
+) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let pools = [1, threads].map(|t| rayon::ThreadPoolBuilder::new().num_threads(t).build());
+    let [one, many] = pools.map(|p| p.map_err(|e| e.to_string()));
+    let (one, many) = (one?, many?);
+    let build = |pool: &rayon::ThreadPool| {
+        pool.install(|| {
+            let mut sys = sheared_system(pack.clone(), &lammps_contact())?;
+            sys.run(20).map_err(|e| e.to_string())?;
+            Ok::<_, String>(sys)
+        })
+    };
+    let (mut a, mut b) = (build(&one)?, build(&many)?);
+    let n = pack.particles.len() as f64;
+    let burst = |pool: &rayon::ThreadPool, sys: &mut Box<dyn Rve>| {
+        let t0 = Instant::now();
+        pool.install(|| sys.run(steps)).map_err(|e| e.to_string())?;
+        Ok::<_, String>(n * steps as f64 / t0.elapsed().as_secs_f64())
+    };
+    let (mut rates_one, mut rates_many) = (Vec::new(), Vec::new());
+    for k in 0..bursts {
+        if k % 2 == 0 {
+            rates_one.push(burst(&one, &mut a)?);
+            rates_many.push(burst(&many, &mut b)?);
+        } else {
+            rates_many.push(burst(&many, &mut b)?);
+            rates_one.push(burst(&one, &mut a)?);
+        }
+    }
+    if a.checkpoint() != b.checkpoint() {
+        return Err(format!(
+            "the runs on 1 and {threads} threads ended in different states: the engine's \
+             results must not depend on the thread count"
+        ));
+    }
+    Ok((rates_one, rates_many))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+fn run_scaling(args: &BenchArgs) -> Result<(), String> {
+    if args.threads < 2 {
+        return Err(format!(
+            "--threads {}: --scaling compares 2 or more threads with 1",
+            args.threads
+        ));
+    }
+    let t = args.threads;
+    println!(
+        "scene: periodic simple shear, phi = 0.64, dt = {LAMMPS_DT}; {BURSTS} alternating bursts each of 1 and {t} threads"
+    );
+    println!(
+        "{:>7} {:>7} {:>20} {:>20} {:>15} {:>12}",
+        "N",
+        "steps",
+        "1 thread [p-steps/s]",
+        format!("{t} threads [p-steps/s]"),
+        "median ratio",
+        "range"
+    );
+    for &n in &args.sizes {
+        let pack = packing(&args.packings, n)?;
+        let steps = ((args.work / BURSTS as f64 / n as f64) as u64).max(20);
+        let (one, many) = scaling(&pack, t, BURSTS, steps)?;
+        let ratios: Vec<f64> = many.iter().zip(&one).map(|(m, o)| m / o).collect();
+        let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
+        println!(
+            "{n:>7} {steps:>7} {:>20.3e} {:>20.3e} {:>15.2} {:>12}",
+            median(one),
+            median(many),
+            median(ratios),
+            format!("{lo:.2}–{hi:.2}")
+        );
+    }
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs) -> Result<(), String> {
     if args.cg {
         return run_cg(args);
     }
     if args.kernels {
         return run_kernels(args);
+    }
+    if args.scaling {
+        return run_scaling(args);
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.max(1))
@@ -377,6 +485,18 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
 mod tests {
     use super::*;
     use grainlaw_rve::contact::{Composite, CoulombSpring, LinearSpringDashpot};
+
+    /// The scaling benchmark's two runs, on 1 and 2 threads in alternating bursts, end
+    /// in the same state (N = 8000 is shared out: the forces summed by segments on two
+    /// threads); the rates are finite and positive.
+    #[test]
+    fn scaling_runs_end_in_the_same_state() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/packings");
+        let pack = packing(&dir, 8000).unwrap();
+        let (one, two) = scaling(&pack, 2, 2, 20).unwrap();
+        assert_eq!((one.len(), two.len()), (2, 2));
+        assert!(one.iter().chain(&two).all(|r| r.is_finite() && *r > 0.0));
+    }
 
     /// The scene's form of the benchmark law builds exactly LAMMPS'
     /// `gran/hooke/history 1e5 NULL 200 NULL 0.5 1` (k_t = 2/7 k_n, γ_t = γ_n/2).

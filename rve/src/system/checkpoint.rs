@@ -11,9 +11,9 @@
 //! reference of the rebuild criterion. What is read between steps: the per-block virial
 //! of the last evaluation (taken at the positions before the step's position
 //! corrections, so not recomputable from the state). Rebuilt on restore: the
-//! segments of the pair list and their cross entries (a function of the list). Not state: the per-block
-//! dissipation of the last step (every block is overwritten by the next force
-//! evaluation before it is read).
+//! segments of the pair list and their cross entries (a function of the list). Not
+//! state: the per-block dissipation of the last step (every block is overwritten by the
+//! next force evaluation before it is read).
 //!
 //! The encoding is MessagePack (structs as arrays): an `f64` is its 8 bytes, so every
 //! value (NaN and ±∞ included) comes back with the same bits.

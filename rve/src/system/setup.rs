@@ -44,9 +44,12 @@ pub struct Options {
     /// Sort particles along a space-filling curve at start-up, for cache locality.
     pub sort_particles: bool,
     /// The fewest pairs for which the step is shared out over the threads (the pair
-    /// pass and the per-particle passes); below it one thread does all of it, the
-    /// forces summed in one pass (bit-identical either way). A small RVE in a
-    /// sweep runs beside others that keep the other threads busy.
+    /// pass by segments of the pair list, and the per-particle passes); below it the
+    /// list is one segment and one thread does all of it. A small RVE in a sweep runs
+    /// beside others that keep the other threads busy. The segments fix the order of
+    /// each particle's force sum: this threshold, never the number of threads, decides
+    /// a shared system's last bits. (Without `sort_particles` most pairs cross
+    /// segments, and the pass over those entries grows with them.)
     pub parallel_min_pairs: usize,
     /// Sum the contact virial in the force pass, for [`System::stress_parts`] after
     /// every step (a servo reads it each step). Off, the pass skips the nine products
