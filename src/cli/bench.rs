@@ -205,15 +205,15 @@ fn cg_snapshot(args: &BenchArgs, tiles: [usize; 3]) -> Result<grainlaw_cg::Snaps
 
 /// Median wall time of `reps` calls of `f`, in seconds.
 fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
-    let mut t: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64()
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[reps / 2]
+    median(
+        (0..reps)
+            .map(|_| {
+                let t0 = Instant::now();
+                f();
+                t0.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
 }
 
 fn run_cg(args: &BenchArgs) -> Result<(), String> {
@@ -333,8 +333,7 @@ fn run_kernels(args: &BenchArgs) -> Result<(), String> {
                 cheap / dear
             );
         }
-        ratios.sort_by(f64::total_cmp);
-        println!("{n:>7} median ratio {:.2}", ratios[1]);
+        println!("{n:>7} median ratio {:.2}", median(ratios));
     }
     Ok(())
 }
@@ -388,6 +387,7 @@ fn scaling(
     Ok((rates_one, rates_many))
 }
 
+/// The median of `v` (the mean of the middle two for an even count).
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
