@@ -3,12 +3,11 @@
 //! sums in a fixed order; the impulse corrections at touching and parting; the energy the
 //! contacts dissipated, summed in blocks of pairs in a fixed order.
 
-use super::segments::cut;
+use super::segments::Segments;
 use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
 use nalgebra::{Matrix3, Vector3};
-use rayon::prelude::*;
 
 /// Pairs per block of the dissipation sums: each block is summed in pair order, the
 /// blocks in block order, whatever the number of threads (the parallel chunks are
@@ -41,11 +40,6 @@ impl<L: ContactLaw> System<L> {
         // Sized even when unused, so that it zips with the other per-block arrays.
         self.block_virial.resize(blocks, Matrix3::zeros());
         let p = &mut self.particles;
-        if self.pairs.is_empty() {
-            p.force.fill(Vector3::zeros());
-            p.torque.fill(Vector3::zeros());
-            return;
-        }
         let images = image_vectors(&self.cell);
         let ctx = PairContext {
             law: &self.law,
@@ -66,48 +60,19 @@ impl<L: ContactLaw> System<L> {
             half_dt: 0.5 * dt,
         };
         let seg = &self.segments;
-        let (len, per) = (seg.len, seg.blocks());
-        let mut tasks: Vec<Segment<L::History>> = self
-            .pairs
-            .chunks_mut(len)
-            .zip(self.pair_force.chunks_mut(len))
-            .zip(self.pair_nudge.chunks_mut(len))
-            .zip(self.block_dissipation.chunks_mut(per))
-            .zip(self.block_nudged.chunks_mut(per))
-            .zip(self.block_virial.chunks_mut(per))
-            .zip(
-                cut(&mut p.force, &seg.first)
-                    .into_iter()
-                    .zip(cut(&mut p.torque, &seg.first)),
-            )
-            .zip(&seg.first)
-            .map(
-                |(
-                    ((((((pairs, out), nudge), dissipation), nudged), virial), (force, torque)),
-                    &first,
-                )| {
-                    Segment {
-                        pairs,
-                        out,
-                        nudge,
-                        dissipation,
-                        nudged,
-                        virial,
-                        force,
-                        torque,
-                        first: first as usize,
-                    }
-                },
-            )
-            .collect();
-        let run = |task: &mut Segment<L::History>| ctx.segment::<VIRIAL>(&kin, task);
-        // Not `any`: every task must run.
-        let nudged = if rayon::current_num_threads() == 1 || tasks.len() == 1 {
-            tasks.iter_mut().map(run).fold(false, |a, b| a | b)
-        } else {
-            tasks.par_iter_mut().map(run).reduce(|| false, |a, b| a | b)
+        let all = Segment {
+            pairs: &mut self.pairs,
+            out: &mut self.pair_force,
+            nudge: &mut self.pair_nudge,
+            dissipation: &mut self.block_dissipation,
+            nudged: &mut self.block_nudged,
+            virial: &mut self.block_virial,
+            force: &mut p.force,
+            torque: &mut p.torque,
+            first: 0,
         };
-        drop(tasks);
+        let shared = rayon::current_num_threads() > 1;
+        let nudged = ctx.segments::<VIRIAL>(&kin, all, seg, &seg.first, shared);
         self.segments
             .add_cross(&self.pair_force, &mut p.force, &mut p.torque);
         if nudged {
@@ -196,11 +161,80 @@ struct PairContext<'a, L> {
     dt: f64,
 }
 
+impl<H> Segment<'_, H> {
+    /// The first `segments` of these (of `pairs` and `blocks` each, whose particles
+    /// end at `particle`) and the rest.
+    fn split(self, (pairs, blocks, particle): (usize, usize, usize)) -> (Self, Self) {
+        let (pa, pb) = self.pairs.split_at_mut(pairs);
+        let (oa, ob) = self.out.split_at_mut(pairs);
+        let (na, nb) = self.nudge.split_at_mut(pairs);
+        let (da, db) = self.dissipation.split_at_mut(blocks);
+        let (ba, bb) = self.nudged.split_at_mut(blocks);
+        let (va, vb) = self.virial.split_at_mut(blocks);
+        let (fa, fb) = self.force.split_at_mut(particle - self.first);
+        let (ta, tb) = self.torque.split_at_mut(particle - self.first);
+        let head = Segment {
+            pairs: pa,
+            out: oa,
+            nudge: na,
+            dissipation: da,
+            nudged: ba,
+            virial: va,
+            force: fa,
+            torque: ta,
+            first: self.first,
+        };
+        let tail = Segment {
+            pairs: pb,
+            out: ob,
+            nudge: nb,
+            dissipation: db,
+            nudged: bb,
+            virial: vb,
+            force: fb,
+            torque: tb,
+            first: particle,
+        };
+        (head, tail)
+    }
+}
+
 impl<L: ContactLaw> PairContext<'_, L> {
+    /// Evaluate the segments `s` covers (their first particles `first`, then the end of
+    /// the last), halving the range on two tasks if `shared`, in order otherwise:
+    /// whether a pair set a position correction. Nothing is allocated: the halves are
+    /// slices of the step's arrays, the tasks `rayon::join`'s.
+    fn segments<const VIRIAL: bool>(
+        &self,
+        k: &Kinematics,
+        s: Segment<L::History>,
+        cut: &Segments,
+        first: &[u32],
+        shared: bool,
+    ) -> bool {
+        let count = first.len() - 1;
+        if count == 1 {
+            return self.segment::<VIRIAL>(k, s);
+        }
+        let mid = count / 2;
+        let (a, b) = s.split((mid * cut.len, mid * cut.blocks(), first[mid] as usize));
+        let (fa, fb) = (&first[..=mid], &first[mid..]);
+        if shared {
+            let (x, y) = rayon::join(
+                || self.segments::<VIRIAL>(k, a, cut, fa, shared),
+                || self.segments::<VIRIAL>(k, b, cut, fb, shared),
+            );
+            x | y
+        } else {
+            let x = self.segments::<VIRIAL>(k, a, cut, fa, shared);
+            x | self.segments::<VIRIAL>(k, b, cut, fb, shared)
+        }
+    }
+
     /// Evaluate a segment's pairs, block by block, adding their forces to the
     /// particles it owns in pair order (the cross entries are left to the caller);
     /// whether a pair set a position correction.
-    fn segment<const VIRIAL: bool>(&self, k: &Kinematics, s: &mut Segment<L::History>) -> bool {
+    fn segment<const VIRIAL: bool>(&self, k: &Kinematics, s: Segment<L::History>) -> bool {
         s.force.fill(Vector3::zeros());
         s.torque.fill(Vector3::zeros());
         let (first, end) = (s.first, s.first + s.force.len());

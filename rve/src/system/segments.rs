@@ -125,18 +125,6 @@ impl Segments {
     }
 }
 
-/// `items` cut at the offsets `bounds` (`bounds[0] = 0`, the last the length).
-pub(super) fn cut<'a, T>(mut items: &'a mut [T], bounds: &[u32]) -> Vec<&'a mut [T]> {
-    bounds
-        .windows(2)
-        .map(|w| {
-            let (head, rest) = std::mem::take(&mut items).split_at_mut((w[1] - w[0]) as usize);
-            items = rest;
-            head
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
