@@ -3,7 +3,7 @@
 //! sums in a fixed order; the impulse corrections at touching and parting; the energy the
 //! contacts dissipated, summed in blocks of pairs in a fixed order.
 
-use super::segments::Segments;
+use super::segments::{Cut, Given};
 use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
@@ -59,7 +59,7 @@ impl<L: ContactLaw> System<L> {
             inv_mass: &p.inv_mass,
             half_dt: 0.5 * dt,
         };
-        let seg = &self.segments;
+        let (cut, given) = self.segments.tasks();
         let all = Segment {
             pairs: &mut self.pairs,
             out: &mut self.pair_force,
@@ -69,12 +69,12 @@ impl<L: ContactLaw> System<L> {
             virial: &mut self.block_virial,
             force: &mut p.force,
             torque: &mut p.torque,
+            given,
             first: 0,
         };
         let shared = rayon::current_num_threads() > 1;
-        let nudged = ctx.segments::<VIRIAL>(&kin, all, seg, &seg.first, shared);
-        self.segments
-            .add_cross(&self.pair_force, &mut p.force, &mut p.torque);
+        let nudged = ctx.segments::<VIRIAL>(&kin, all, cut, shared);
+        self.segments.add_cross(&mut p.force, &mut p.torque);
         if nudged {
             self.apply_nudges();
         }
@@ -146,6 +146,8 @@ struct Segment<'a, H> {
     virial: &'a mut [Matrix3<f64>],
     force: &'a mut [Vector3<f64>],
     torque: &'a mut [Vector3<f64>],
+    /// Its cross entries.
+    given: &'a mut [Given],
     first: usize,
 }
 
@@ -162,9 +164,12 @@ struct PairContext<'a, L> {
 }
 
 impl<H> Segment<'_, H> {
-    /// The first `segments` of these (of `pairs` and `blocks` each, whose particles
-    /// end at `particle`) and the rest.
-    fn split(self, (pairs, blocks, particle): (usize, usize, usize)) -> (Self, Self) {
+    /// The first of these, with `pairs` and `blocks`, their particles ending at
+    /// `particle` and their `entries` cross entries, and the rest.
+    fn split(
+        self,
+        (pairs, blocks, particle, entries): (usize, usize, usize, usize),
+    ) -> (Self, Self) {
         let (pa, pb) = self.pairs.split_at_mut(pairs);
         let (oa, ob) = self.out.split_at_mut(pairs);
         let (na, nb) = self.nudge.split_at_mut(pairs);
@@ -173,6 +178,7 @@ impl<H> Segment<'_, H> {
         let (va, vb) = self.virial.split_at_mut(blocks);
         let (fa, fb) = self.force.split_at_mut(particle - self.first);
         let (ta, tb) = self.torque.split_at_mut(particle - self.first);
+        let (ga, gb) = self.given.split_at_mut(entries);
         let head = Segment {
             pairs: pa,
             out: oa,
@@ -182,6 +188,7 @@ impl<H> Segment<'_, H> {
             virial: va,
             force: fa,
             torque: ta,
+            given: ga,
             first: self.first,
         };
         let tail = Segment {
@@ -193,6 +200,7 @@ impl<H> Segment<'_, H> {
             virial: vb,
             force: fb,
             torque: tb,
+            given: gb,
             first: particle,
         };
         (head, tail)
@@ -200,34 +208,48 @@ impl<H> Segment<'_, H> {
 }
 
 impl<L: ContactLaw> PairContext<'_, L> {
-    /// Evaluate the segments `s` covers (their first particles `first`, then the end of
-    /// the last), halving the range on two tasks if `shared`, in order otherwise:
-    /// whether a pair set a position correction. Nothing is allocated: the halves are
-    /// slices of the step's arrays, the tasks `rayon::join`'s.
+    /// Evaluate the segments `cut` lists, `s` their pairs and particles, halving them on
+    /// two tasks if `shared`, in order otherwise: whether a pair set a position
+    /// correction. Nothing is allocated: the halves are slices of the step's arrays, the
+    /// tasks `rayon::join`'s.
     fn segments<const VIRIAL: bool>(
         &self,
         k: &Kinematics,
         s: Segment<L::History>,
-        cut: &Segments,
-        first: &[u32],
+        cut: Cut,
         shared: bool,
     ) -> bool {
-        let count = first.len() - 1;
+        let count = cut.first.len() - 1;
         if count == 1 {
             return self.segment::<VIRIAL>(k, s);
         }
         let mid = count / 2;
-        let (a, b) = s.split((mid * cut.len, mid * cut.blocks(), first[mid] as usize));
-        let (fa, fb) = (&first[..=mid], &first[mid..]);
+        let entries = cut.start[mid] - cut.start[0];
+        let (a, b) = s.split((
+            mid * cut.len,
+            mid * cut.blocks(),
+            cut.first[mid] as usize,
+            entries as usize,
+        ));
+        let head = Cut {
+            first: &cut.first[..=mid],
+            start: &cut.start[..=mid],
+            ..cut
+        };
+        let tail = Cut {
+            first: &cut.first[mid..],
+            start: &cut.start[mid..],
+            ..cut
+        };
         if shared {
             let (x, y) = rayon::join(
-                || self.segments::<VIRIAL>(k, a, cut, fa, shared),
-                || self.segments::<VIRIAL>(k, b, cut, fb, shared),
+                || self.segments::<VIRIAL>(k, a, head, shared),
+                || self.segments::<VIRIAL>(k, b, tail, shared),
             );
             x | y
         } else {
-            let x = self.segments::<VIRIAL>(k, a, cut, fa, shared);
-            x | self.segments::<VIRIAL>(k, b, cut, fb, shared)
+            let x = self.segments::<VIRIAL>(k, a, head, shared);
+            x | self.segments::<VIRIAL>(k, b, tail, shared)
         }
     }
 
@@ -238,6 +260,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         s.force.fill(Vector3::zeros());
         s.torque.fill(Vector3::zeros());
         let (first, end) = (s.first, s.first + s.force.len());
+        let mut given = s.given;
         let mut nudged = false;
         for (((pairs, out), nudge), ((dis, block_nudged), virial)) in s
             .pairs
@@ -256,21 +279,30 @@ impl<L: ContactLaw> PairContext<'_, L> {
             let mut in_block = false;
             for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
                 let outcome = self.evaluate::<VIRIAL>(k, pair, o, nu, &mut d, &mut w);
-                if outcome == Outcome::Apart {
-                    // Most pairs of a list are apart: nothing to add.
-                    continue;
-                }
-                in_block |= outcome == Outcome::Nudged;
                 // i ≥ first by the cut; j > i.
                 let (i, j) = (pair.i as usize, pair.j as usize);
+                // A pair apart has a zero force, which its cross entries must hold too
+                // (they keep the last step's otherwise).
                 if i < end {
-                    s.force[i - first] += o.force;
-                    s.torque[i - first] += o.torque_i;
+                    if outcome != Outcome::Apart {
+                        s.force[i - first] += o.force;
+                        s.torque[i - first] += o.torque_i;
+                    }
+                } else {
+                    given[0] = [o.force, o.torque_i];
+                    given = &mut given[1..];
                 }
                 if j < end {
-                    s.force[j - first] -= o.force;
-                    s.torque[j - first] += o.torque_j;
+                    if outcome != Outcome::Apart {
+                        s.force[j - first] -= o.force;
+                        s.torque[j - first] += o.torque_j;
+                    }
+                } else {
+                    // −f added is f subtracted, bit for bit (IEEE 754).
+                    given[0] = [-o.force, o.torque_j];
+                    given = &mut given[1..];
                 }
+                in_block |= outcome == Outcome::Nudged;
             }
             *dis = d;
             *block_nudged = in_block;

@@ -5,9 +5,10 @@
 //! virial sums). It owns the particles from its first pair's `i` up to the next
 //! segment's, and its task adds its pairs' forces to them directly, in pair order.
 //! What its pairs give to particles it does not own (the cross entries: a `j` beyond
-//! its particles, or the one `i` whose pairs continue from the segment before) is
-//! added after every segment is done, as a sum of its own in pair order. A particle's
-//! force is therefore (its own segment's sum) + (its cross sum), whatever the number of
+//! its particles, or the one `i` whose pairs continue from the segment before) it
+//! writes in pair order into its own range of a compact array; once every segment is
+//! done, those are summed per particle in pair order and added. A particle's force is
+//! therefore (its own segment's sum) + (its cross sum), whatever the number of
 //! threads: the cut depends on the pair list alone.
 //!
 //! A step that is not shared out ([`super::Options::parallel_min_pairs`]) is one
@@ -15,7 +16,6 @@
 //! segments.
 
 use super::forces::BLOCK;
-use crate::contact::PairForce;
 use crate::neighbor::Pair;
 use nalgebra::Vector3;
 
@@ -26,22 +26,45 @@ use nalgebra::Vector3;
 /// 64 000: 25.6 % and 25.5 %).
 pub(super) const SEGMENT: usize = 8 * BLOCK;
 
+/// A cross entry: the force and the torque its particle receives from one pair.
+pub(super) type Given = [Vector3<f64>; 2];
+
 /// The segments of one pair list and their cross entries.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Segments {
     /// Pairs per segment (the whole list when the step is not shared out).
-    pub(super) len: usize,
+    len: usize,
     /// The first particle each segment owns, then the number of particles.
-    pub(super) first: Vec<u32>,
+    first: Vec<u32>,
+    /// The first cross entry of each segment, then the number of entries.
+    start: Vec<u32>,
     /// The particles with cross entries, in increasing order.
     cross: Vec<u32>,
-    /// The cross entries in pair order: `2 k` if the particle is `i` of pair `k`,
-    /// `2 k + 1` if it is `j`.
-    entries: Vec<u32>,
-    /// For each entry, its particle's index in `cross`.
+    /// For each cross entry (in pair order, a pair's `i` before its `j`), its
+    /// particle's index in `cross`.
     slot: Vec<u32>,
+    /// The cross entries, written by the segments' tasks every step.
+    given: Vec<Given>,
     /// Each cross particle's sums of force and torque (scratch of every step).
-    sums: Vec<[Vector3<f64>; 2]>,
+    sums: Vec<Given>,
+}
+
+/// Where the segments of a list begin, for the tasks that share them out.
+#[derive(Clone, Copy)]
+pub(super) struct Cut<'a> {
+    /// Pairs per segment.
+    pub(super) len: usize,
+    /// The first particle each segment owns, then the number of particles.
+    pub(super) first: &'a [u32],
+    /// The first cross entry of each segment, then the number of entries.
+    pub(super) start: &'a [u32],
+}
+
+impl Cut<'_> {
+    /// Blocks of [`BLOCK`] pairs per segment.
+    pub(super) fn blocks(&self) -> usize {
+        self.len.div_ceil(BLOCK)
+    }
 }
 
 impl Segments {
@@ -55,67 +78,62 @@ impl Segments {
         }
         first[0] = 0;
         first.push(n as u32);
-        let mut found: Vec<(u32, u32)> = Vec::new();
+        // The particle of each cross entry, in pair order.
+        let mut found: Vec<u32> = Vec::new();
+        let mut start = vec![0u32];
         for (s, segment) in pairs.chunks(len).enumerate() {
-            let owned = first[s]..first[s + 1];
-            for (k, p) in (s * len..).zip(segment) {
-                let k = k as u32;
-                if !owned.contains(&p.i) {
-                    found.push((p.i, 2 * k));
-                }
-                if !owned.contains(&p.j) {
-                    found.push((p.j, 2 * k + 1));
-                }
+            // i ≥ first[s] by the cut and j > i: an end not owned is beyond the end.
+            let end = first[s + 1];
+            for p in segment {
+                found.extend([p.i, p.j].into_iter().filter(|&q| q >= end));
             }
+            start.push(found.len() as u32);
         }
-        let mut cross: Vec<u32> = found.iter().map(|&(particle, _)| particle).collect();
+        // An empty list is one segment with no pairs.
+        start.resize(first.len(), found.len() as u32);
+        let mut cross = found.clone();
         cross.sort_unstable();
         cross.dedup();
         let slot = found
             .iter()
-            .map(|&(particle, _)| cross.partition_point(|&q| q < particle) as u32)
+            .map(|&particle| cross.partition_point(|&q| q < particle) as u32)
             .collect();
         Self {
             len,
             first,
+            start,
             sums: vec![[Vector3::zeros(); 2]; cross.len()],
+            given: vec![[Vector3::zeros(); 2]; found.len()],
             cross,
-            entries: found.into_iter().map(|(_, e)| e).collect(),
             slot,
         }
     }
 
-    /// Add each particle's cross entries of `pair_force` to its sums: their own sum in
+    /// The cut, and the array of cross entries its tasks write.
+    pub(super) fn tasks(&mut self) -> (Cut<'_>, &mut [Given]) {
+        let cut = Cut {
+            len: self.len,
+            first: &self.first,
+            start: &self.start,
+        };
+        (cut, &mut self.given)
+    }
+
+    /// Add each particle's cross entries to its force and torque: their own sum in
     /// pair order, then added, so that no thread's order enters. The entries are read
-    /// in pair order (the per-pair forces stream; at N = 64 000 they are 21 MB), the
-    /// sums they go to are the smaller array.
-    pub(super) fn add_cross(
-        &mut self,
-        pair_force: &[PairForce],
-        force: &mut [Vector3<f64>],
-        torque: &mut [Vector3<f64>],
-    ) {
+    /// in pair order from their compact array, the sums they go to are the smaller
+    /// array.
+    pub(super) fn add_cross(&mut self, force: &mut [Vector3<f64>], torque: &mut [Vector3<f64>]) {
         self.sums.fill([Vector3::zeros(); 2]);
-        for (&e, &c) in self.entries.iter().zip(&self.slot) {
-            let o = &pair_force[(e >> 1) as usize];
-            let [f, t] = &mut self.sums[c as usize];
-            if e & 1 == 0 {
-                *f += o.force;
-                *t += o.torque_i;
-            } else {
-                *f -= o.force;
-                *t += o.torque_j;
-            }
+        for (&c, [f, t]) in self.slot.iter().zip(&self.given) {
+            let [fs, ts] = &mut self.sums[c as usize];
+            *fs += f;
+            *ts += t;
         }
         for (&q, [f, t]) in self.cross.iter().zip(&self.sums) {
             force[q as usize] += f;
             torque[q as usize] += t;
         }
-    }
-
-    /// Blocks of [`BLOCK`] pairs per segment.
-    pub(super) fn blocks(&self) -> usize {
-        self.len.div_ceil(BLOCK)
     }
 
     /// The number of segments.
@@ -139,8 +157,9 @@ mod tests {
         }
     }
 
-    /// Every pair's two ends are either owned by its segment or a cross entry, once;
-    /// the owned ranges tile the particles.
+    /// Every pair's two ends are either owned by its segment or its segment's next
+    /// cross entry, in pair order, as the tasks walk them; the owned ranges tile the
+    /// particles.
     #[test]
     fn every_end_of_every_pair_is_owned_or_crossed_once() {
         // 3 pairs per particle i (to i+1, i+5, i+40 mod n, kept i < j), sorted.
@@ -154,21 +173,32 @@ mod tests {
         assert_eq!(s.count(), pairs.len().div_ceil(SEGMENT));
         assert_eq!((s.first[0], *s.first.last().unwrap()), (0, n));
         assert!(s.first.windows(2).all(|w| w[0] <= w[1]));
-        let mut ends = vec![0u32; 2 * pairs.len()];
-        assert!(s.entries.windows(2).all(|w| w[0] < w[1]), "pair order");
         assert!(s.cross.windows(2).all(|w| w[0] < w[1]));
-        for (&e, &c) in s.entries.iter().zip(&s.slot) {
-            let q = &pairs[(e >> 1) as usize];
-            assert_eq!(if e & 1 == 0 { q.i } else { q.j }, s.cross[c as usize]);
-            ends[e as usize] += 1;
-        }
+        let mut entry = 0;
         for (k, q) in pairs.iter().enumerate() {
-            let owned = s.first[k / SEGMENT]..s.first[k / SEGMENT + 1];
-            ends[2 * k] += owned.contains(&q.i) as u32;
-            ends[2 * k + 1] += owned.contains(&q.j) as u32;
+            let seg = k / SEGMENT;
+            let owned = s.first[seg]..s.first[seg + 1];
+            if k % SEGMENT == 0 {
+                assert_eq!(
+                    entry, s.start[seg] as usize,
+                    "segment {seg} starts its entries"
+                );
+            }
+            for end in [q.i, q.j] {
+                if owned.contains(&end) {
+                    continue;
+                }
+                assert!(
+                    end >= owned.end,
+                    "pair {k}: {end} before segment {seg}'s particles"
+                );
+                assert_eq!(s.cross[s.slot[entry] as usize], end, "entry {entry}");
+                entry += 1;
+            }
         }
-        assert!(ends.iter().all(|&c| c == 1));
-        assert!(!s.cross.is_empty());
+        assert_eq!(entry, *s.start.last().unwrap() as usize);
+        assert_eq!((s.slot.len(), s.given.len()), (entry, entry));
+        assert!(entry > 0);
     }
 
     /// A step not shared out is one segment that owns everything.
@@ -177,7 +207,7 @@ mod tests {
         let pairs = vec![pair(0, 1), pair(0, 7), pair(3, 9)];
         let s = Segments::new(10, &pairs, false);
         assert_eq!((s.count(), s.first.clone()), (1, vec![0, 10]));
-        assert!(s.cross.is_empty() && s.entries.is_empty());
+        assert!(s.cross.is_empty() && s.slot.is_empty() && s.start == [0, 0]);
         let empty = Segments::new(10, &[] as &[Pair<()>], true);
         assert_eq!((empty.count(), empty.first.clone()), (1, vec![0, 10]));
     }
