@@ -32,6 +32,7 @@ use crate::neighbor::Pair;
 use crate::particles::Particles;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
+use rebuild::displacement2;
 use segments::Segments;
 use setup::{chunk_len, sort_along_curve, validate_particles};
 
@@ -221,8 +222,16 @@ impl<L: ContactLaw> System<L> {
         let chunk = self.task_len(self.particles.len());
         let p = &mut self.particles;
 
-        // 1–2: half kick, predicted velocities, drift.
-        (
+        // 1–3: half kick, predicted velocities, drift, affine map, and the largest
+        // displacement since the last build, in one pass over the particles. The cell
+        // is mapped first: the displacement is measured in the new one.
+        let affine = (l != Matrix3::zeros()).then(|| affine_map(&l, dt));
+        if let Some(m) = affine {
+            self.cell.deform(&m);
+            self.deformation = m * self.deformation;
+        }
+        let h = *self.cell.matrix();
+        let max_d2 = (
             p.x.par_chunks_mut(chunk),
             p.v.par_chunks_mut(chunk),
             p.w.par_chunks_mut(chunk),
@@ -232,10 +241,16 @@ impl<L: ContactLaw> System<L> {
             p.torque.par_chunks(chunk),
             p.inv_mass.par_chunks(chunk),
             p.inv_inertia.par_chunks(chunk),
+            self.s_at_build.par_chunks(chunk),
         )
             .into_par_iter()
-            .for_each(|(x, v, w, vp, wp, f, t, im, ii)| {
-                for k in 0..x.len() {
+            .map(|(x, v, w, vp, wp, f, t, im, ii, s0)| {
+                // All of one length (re-sliced, so that the indexing needs no checks).
+                let n = x.len();
+                let (v, w, vp, wp) = (&mut v[..n], &mut w[..n], &mut vp[..n], &mut wp[..n]);
+                let (f, t, im, ii, s0) = (&f[..n], &t[..n], &im[..n], &ii[..n], &s0[..n]);
+                let mut max_d2 = 0.0f64;
+                for k in 0..n {
                     let a = f[k] * im[k] - l * v[k];
                     let alpha = t[k] * ii[k];
                     v[k] += a * half;
@@ -244,21 +259,15 @@ impl<L: ContactLaw> System<L> {
                     vp[k] = v[k] + a * half;
                     wp[k] = w[k] + alpha * half;
                     x[k] += v[k] * dt;
+                    if let Some(m) = affine {
+                        x[k] = m * x[k];
+                    }
+                    max_d2 = max_d2.max(displacement2(&x[k], &h, &s0[k]));
                 }
-            });
-        if l != Matrix3::zeros() {
-            let a = affine_map(&l, dt);
-            p.x.par_chunks_mut(chunk).for_each(|xs| {
-                for x in xs {
-                    *x = a * *x;
-                }
-            });
-            self.cell.deform(&a);
-            self.deformation = a * self.deformation;
-        }
-
-        // 3.
-        if self.needs_rebuild() {
+                max_d2
+            })
+            .reduce(|| 0.0, f64::max);
+        if self.rebuild_due(max_d2) {
             self.rebuild()?;
         }
 

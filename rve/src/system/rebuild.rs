@@ -9,27 +9,25 @@ use crate::neighbor::{build_pairs, carry_over};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
+/// The squared displacement of a particle at `x` from where it was at the last build,
+/// `s0` in reduced coordinates, carried by the cell `h` of now (what the affine field
+/// did is not a displacement); ∞ for a non-finite position, so that `f64::max`, which
+/// drops a NaN, still forces the rebuild, whose check stops the run at this step.
+pub(super) fn displacement2(x: &Vector3<f64>, h: &Matrix3<f64>, s0: &Vector3<f64>) -> f64 {
+    let d2 = (x - h * s0).norm_squared();
+    if d2.is_nan() {
+        f64::INFINITY
+    } else {
+        d2
+    }
+}
+
 impl<L: ContactLaw> System<L> {
-    /// Whether any pair could have closed by more than the skin since the last build:
+    /// Whether any pair could have closed by more than the skin since the last build,
+    /// `max_d2` the largest squared displacement of a particle ([`displacement2`]):
     /// twice the largest non-affine displacement plus the affine stretch of the cut-off.
-    pub(super) fn needs_rebuild(&self) -> bool {
+    pub(super) fn rebuild_due(&self, max_d2: f64) -> bool {
         let h = self.cell.matrix();
-        let x = &self.particles.x;
-        let max_d2 = x
-            .par_iter()
-            .zip(self.s_at_build.par_iter())
-            .with_min_len(self.task_len(x.len()).max(4096))
-            // f64::max drops a NaN: map it to ∞ so that a non-finite position forces
-            // the rebuild, whose check stops the run at this step.
-            .map(|(x, s0)| {
-                let d2 = (x - h * s0).norm_squared();
-                if d2.is_nan() {
-                    f64::INFINITY
-                } else {
-                    d2
-                }
-            })
-            .reduce(|| 0.0, f64::max);
         let stretch = (h * self.h_at_build_inv - Matrix3::identity()).norm();
         2.0 * max_d2.sqrt() + stretch * self.list_cutoff >= self.skin
     }
