@@ -36,7 +36,7 @@ impl<L: ContactLaw> System<L> {
         let blocks = self.pairs.len().div_ceil(BLOCK);
         self.block_dissipation
             .resize(blocks, Dissipation::default());
-        self.block_nudged.resize(blocks, false);
+        self.block_nudged.resize(blocks, Nudged::default());
         // Sized even when unused, so that it zips with the other per-block arrays.
         self.block_virial.resize(blocks, Matrix3::zeros());
         let p = &mut self.particles;
@@ -87,17 +87,21 @@ impl<L: ContactLaw> System<L> {
 
     /// Move the particles by the position corrections of touching/parting pairs, and
     /// clear them: in pair order, so each particle's corrections add up in the same
-    /// order for any thread count; only the blocks of pairs that set one are read.
+    /// order for any thread count; only the pairs of each block from its first to its
+    /// last that set one are read (a step of a sheared packing has a handful: reading
+    /// the whole blocks was 0.7 % of a step at N = 8000, 2.3 % at 64 000, on one
+    /// thread).
     fn apply_nudges(&mut self) {
         let p = &mut self.particles;
-        for ((pairs, nudge), _) in self
+        for ((pairs, nudge), n) in self
             .pairs
             .chunks(BLOCK)
             .zip(self.pair_nudge.chunks_mut(BLOCK))
             .zip(&self.block_nudged)
-            .filter(|(_, &nudged)| nudged)
+            .filter(|(_, n)| n.end > n.start)
         {
-            for (pair, nu) in pairs.iter().zip(nudge) {
+            let (start, end) = (n.start as usize, n.end as usize);
+            for (pair, nu) in pairs[start..end].iter().zip(&mut nudge[start..end]) {
                 if *nu != Vector3::zeros() {
                     let (i, j) = (pair.i as usize, pair.j as usize);
                     p.x[i] += *nu * p.inv_mass[i];
@@ -135,6 +139,24 @@ enum Outcome {
     Nudged,
 }
 
+/// The pairs of a block from the first to the last that set a position correction
+/// (offsets in the block; empty if none did).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Nudged {
+    start: u16,
+    end: u16,
+}
+
+impl Nudged {
+    /// Take in the pair at offset `m`, in order.
+    fn add(&mut self, m: usize) {
+        if self.end == self.start {
+            self.start = m as u16;
+        }
+        self.end = m as u16 + 1;
+    }
+}
+
 /// One segment's share of the pass: its pairs, their outputs and blocks, and the
 /// particles it owns (from `first`).
 struct Segment<'a, H> {
@@ -142,7 +164,7 @@ struct Segment<'a, H> {
     out: &'a mut [PairForce],
     nudge: &'a mut [Vector3<f64>],
     dissipation: &'a mut [Dissipation],
-    nudged: &'a mut [bool],
+    nudged: &'a mut [Nudged],
     virial: &'a mut [Matrix3<f64>],
     force: &'a mut [Vector3<f64>],
     torque: &'a mut [Vector3<f64>],
@@ -276,7 +298,8 @@ impl<L: ContactLaw> PairContext<'_, L> {
         {
             let mut d = Dissipation::default();
             let mut w = Matrix3::zeros();
-            let mut in_block = false;
+            let mut in_block = Nudged::default();
+            let base = nudge.as_ptr() as usize;
             for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
                 let outcome = self.evaluate::<VIRIAL>(k, pair, o, nu, &mut d, &mut w);
                 // i ≥ first by the cut; j > i.
@@ -302,11 +325,17 @@ impl<L: ContactLaw> PairContext<'_, L> {
                     given[0] = [-o.force, o.torque_j];
                     given = &mut given[1..];
                 }
-                in_block |= outcome == Outcome::Nudged;
+                if outcome == Outcome::Nudged {
+                    // The pair's offset in the block, from the address of its
+                    // correction: an index counted for every pair made the loop 60
+                    // instructions a particle-step longer (callgrind, N = 8000).
+                    let address = nu as *const Vector3<f64> as usize;
+                    in_block.add((address - base) / std::mem::size_of::<Vector3<f64>>());
+                }
             }
             *dis = d;
+            nudged |= in_block.end > in_block.start;
             *block_nudged = in_block;
-            nudged |= in_block;
             if VIRIAL {
                 *virial = w;
             }

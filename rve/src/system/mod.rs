@@ -80,8 +80,8 @@ pub struct System<L: ContactLaw> {
     w_pred: Vec<Vector3<f64>>,
     /// What the contacts dissipated during the last step, per block of pairs.
     block_dissipation: Vec<Dissipation>,
-    /// Whether a pair of the block set a position correction in the last step.
-    block_nudged: Vec<bool>,
+    /// The pairs of the block that set a position correction in the last step.
+    block_nudged: Vec<forces::Nudged>,
     /// [`Options::virial`].
     virial: bool,
     /// The contact virial `−Σ_c l ⊗ f` of the last force evaluation, per block of
