@@ -36,7 +36,7 @@ impl<L: ContactLaw> System<L> {
         let blocks = self.pairs.len().div_ceil(BLOCK);
         self.block_dissipation
             .resize(blocks, Dissipation::default());
-        self.block_nudged.resize(blocks, Nudged::default());
+        self.block_nudged.resize(blocks, NudgeRange::default());
         // Sized even when unused, so that it zips with the other per-block arrays.
         self.block_virial.resize(blocks, Matrix3::zeros());
         let p = &mut self.particles;
@@ -142,12 +142,12 @@ enum Outcome {
 /// The pairs of a block from the first to the last that set a position correction
 /// (offsets in the block; empty if none did).
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct Nudged {
+pub(super) struct NudgeRange {
     start: u16,
     end: u16,
 }
 
-impl Nudged {
+impl NudgeRange {
     /// Take in the pair at offset `m`, in order.
     fn add(&mut self, m: usize) {
         if self.end == self.start {
@@ -164,7 +164,7 @@ struct Segment<'a, H> {
     out: &'a mut [PairForce],
     nudge: &'a mut [Vector3<f64>],
     dissipation: &'a mut [Dissipation],
-    nudged: &'a mut [Nudged],
+    nudged: &'a mut [NudgeRange],
     virial: &'a mut [Matrix3<f64>],
     force: &'a mut [Vector3<f64>],
     torque: &'a mut [Vector3<f64>],
@@ -298,7 +298,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
         {
             let mut d = Dissipation::default();
             let mut w = Matrix3::zeros();
-            let mut in_block = Nudged::default();
+            let mut in_block = NudgeRange::default();
             let base = nudge.as_ptr() as usize;
             for ((pair, o), nu) in pairs.iter_mut().zip(out).zip(nudge) {
                 let outcome = self.evaluate::<VIRIAL>(k, pair, o, nu, &mut d, &mut w);

@@ -81,7 +81,7 @@ pub struct System<L: ContactLaw> {
     /// What the contacts dissipated during the last step, per block of pairs.
     block_dissipation: Vec<Dissipation>,
     /// The pairs of the block that set a position correction in the last step.
-    block_nudged: Vec<forces::Nudged>,
+    block_nudged: Vec<forces::NudgeRange>,
     /// [`Options::virial`].
     virial: bool,
     /// The contact virial `−Σ_c l ⊗ f` of the last force evaluation, per block of
