@@ -124,14 +124,24 @@ pub fn run_grainlaw(pack: &Packing, steps: u64) -> Result<(f64, f64), String> {
 
 /// Particle-steps per second and coordination of the scene with the law `contact`.
 fn run_law(pack: &Packing, contact: &ContactSpec, steps: u64) -> Result<(f64, f64), String> {
-    let mut sys = sheared_system(pack.clone(), contact)?;
-    // A few untimed steps first, as LAMMPS' `run 0` set-up is untimed too.
-    sys.run(20).map_err(|e| e.to_string())?;
+    let mut sys = warmed_system(pack, contact)?;
     let t0 = Instant::now();
     sys.run(steps).map_err(|e| e.to_string())?;
     let secs = t0.elapsed().as_secs_f64();
     let n = pack.particles.len() as f64;
     Ok((n * steps as f64 / secs, sys.contact_count() as f64 / n))
+}
+
+/// The scene after a few untimed steps, as LAMMPS' `run 0` set-up is untimed too.
+fn warmed_system(pack: &Packing, contact: &ContactSpec) -> Result<Box<dyn Rve>, String> {
+    let mut sys = sheared_system(pack.clone(), contact)?;
+    sys.run(20).map_err(|e| e.to_string())?;
+    Ok(sys)
+}
+
+/// The thread pool of a benchmark with `threads` threads.
+fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+    crate::studies::plan::pool(threads.max(1)).map_err(|e| e.to_string())
 }
 
 /// Particle-steps per second of LAMMPS (serial), from its `Loop time` line.
@@ -219,12 +229,6 @@ fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
 fn run_cg(args: &BenchArgs) -> Result<(), String> {
     use grainlaw_cg::{Fields, Kernel, Tensors};
     let threads = args.threads.max(1);
-    let pool = |n: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| e.to_string())
-    };
     let (one, many) = (pool(1)?, pool(threads)?);
     let big = cg_snapshot(args, [4, 4, 3])?;
     let tensors = |p: &rayon::ThreadPool| {
@@ -308,10 +312,7 @@ fn kernel_laws() -> [(&'static str, ContactSpec); 2] {
 }
 
 fn run_kernels(args: &BenchArgs) -> Result<(), String> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.max(1))
-        .build()
-        .map_err(|e| e.to_string())?;
+    let pool = pool(args.threads)?;
     let laws = kernel_laws();
     println!(
         "scene: periodic simple shear, phi = 0.64, dt = {LAMMPS_DT}; three alternating rounds"
@@ -351,16 +352,8 @@ fn scaling(
     bursts: usize,
     steps: u64,
 ) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let pools = [1, threads].map(|t| rayon::ThreadPoolBuilder::new().num_threads(t).build());
-    let [one, many] = pools.map(|p| p.map_err(|e| e.to_string()));
-    let (one, many) = (one?, many?);
-    let build = |pool: &rayon::ThreadPool| {
-        pool.install(|| {
-            let mut sys = sheared_system(pack.clone(), &lammps_contact())?;
-            sys.run(20).map_err(|e| e.to_string())?;
-            Ok::<_, String>(sys)
-        })
-    };
+    let (one, many) = (pool(1)?, pool(threads)?);
+    let build = |pool: &rayon::ThreadPool| pool.install(|| warmed_system(pack, &lammps_contact()));
     let (mut a, mut b) = (build(&one)?, build(&many)?);
     let n = pack.particles.len() as f64;
     let burst = |pool: &rayon::ThreadPool, sys: &mut Box<dyn Rve>| {
@@ -447,10 +440,7 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
     if args.scaling {
         return run_scaling(args);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.max(1))
-        .build()
-        .map_err(|e| e.to_string())?;
+    let pool = pool(args.threads)?;
     println!("scene: periodic simple shear, phi = 0.64, d in [0.8, 1.2], kn = 1e5, mu = 0.5, dt = {LAMMPS_DT}");
     println!(
         "{:>7} {:>7} {:>8} {:>22} {:>22} {:>8}",

@@ -72,8 +72,7 @@ impl<L: ContactLaw> System<L> {
             given,
             first: 0,
         };
-        let shared = rayon::current_num_threads() > 1;
-        let nudged = ctx.segments::<VIRIAL>(&kin, all, cut, shared);
+        let nudged = ctx.segments::<VIRIAL>(&kin, all, cut);
         self.segments.add_cross(&mut p.force, &mut p.torque);
         if nudged {
             self.apply_nudges();
@@ -98,7 +97,7 @@ impl<L: ContactLaw> System<L> {
             .chunks(BLOCK)
             .zip(self.pair_nudge.chunks_mut(BLOCK))
             .zip(&self.block_nudged)
-            .filter(|(_, n)| n.end > n.start)
+            .filter(|(_, n)| !n.is_empty())
         {
             let (start, end) = (n.start as usize, n.end as usize);
             for (pair, nu) in pairs[start..end].iter().zip(&mut nudge[start..end]) {
@@ -148,9 +147,13 @@ pub(super) struct NudgeRange {
 }
 
 impl NudgeRange {
+    fn is_empty(&self) -> bool {
+        self.end == self.start
+    }
+
     /// Take in the pair at offset `m`, in order.
     fn add(&mut self, m: usize) {
-        if self.end == self.start {
+        if self.is_empty() {
             self.start = m as u16;
         }
         self.end = m as u16 + 1;
@@ -231,15 +234,14 @@ impl<H> Segment<'_, H> {
 
 impl<L: ContactLaw> PairContext<'_, L> {
     /// Evaluate the segments `cut` lists, `s` their pairs and particles, halving them on
-    /// two tasks if `shared`, in order otherwise: whether a pair set a position
-    /// correction. Nothing is allocated: the halves are slices of the step's arrays, the
-    /// tasks `rayon::join`'s.
+    /// two tasks (`rayon::join`, which on one thread runs the halves in order): whether
+    /// a pair set a position correction. Nothing is allocated: the halves are slices of
+    /// the step's arrays.
     fn segments<const VIRIAL: bool>(
         &self,
         k: &Kinematics,
         s: Segment<L::History>,
         cut: Cut,
-        shared: bool,
     ) -> bool {
         let count = cut.first.len() - 1;
         if count == 1 {
@@ -263,16 +265,11 @@ impl<L: ContactLaw> PairContext<'_, L> {
             start: &cut.start[mid..],
             ..cut
         };
-        if shared {
-            let (x, y) = rayon::join(
-                || self.segments::<VIRIAL>(k, a, head, shared),
-                || self.segments::<VIRIAL>(k, b, tail, shared),
-            );
-            x | y
-        } else {
-            let x = self.segments::<VIRIAL>(k, a, head, shared);
-            x | self.segments::<VIRIAL>(k, b, tail, shared)
-        }
+        let (x, y) = rayon::join(
+            || self.segments::<VIRIAL>(k, a, head),
+            || self.segments::<VIRIAL>(k, b, tail),
+        );
+        x | y
     }
 
     /// Evaluate a segment's pairs, block by block, adding their forces to the
@@ -334,7 +331,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
                 }
             }
             *dis = d;
-            nudged |= in_block.end > in_block.start;
+            nudged |= !in_block.is_empty();
             *block_nudged = in_block;
             if VIRIAL {
                 *virial = w;
