@@ -11,7 +11,8 @@
 //! reference of the rebuild criterion. What is read between steps: the per-block virial
 //! of the last evaluation (taken at the positions before the step's position
 //! corrections, so not recomputable from the state). Rebuilt on restore: the
-//! segments of the pair list and their cross entries (a function of the list). Not
+//! segments of the pair list and their cross entries, and the far ends each block
+//! fetches ahead (functions of the list). Not
 //! state: the per-block dissipation of the last step (every block is overwritten by the
 //! next force evaluation before it is read).
 //!
@@ -19,6 +20,7 @@
 //! value (NaN and ±∞ included) comes back with the same bits.
 
 use super::forces::BLOCK;
+use super::prefetch::FarEnds;
 use super::segments::Segments;
 use super::{Counters, System};
 use crate::cell::Cell;
@@ -158,6 +160,7 @@ impl<L: ContactLaw> System<L> {
         self.pair_force = s.pair_force;
         self.pair_nudge = s.pair_nudge;
         self.segments = Segments::new(n, &self.pairs, self.shared());
+        self.far_ends = FarEnds::new(&self.pairs);
         self.v_pred = s.v_pred;
         self.w_pred = s.w_pred;
         self.block_dissipation.clear();

@@ -3,6 +3,7 @@
 //! sums in a fixed order; the impulse corrections at touching and parting; the energy the
 //! contacts dissipated, summed in blocks of pairs in a fixed order.
 
+use super::prefetch::FarEnds;
 use super::segments::{Cut, Given};
 use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
@@ -48,6 +49,7 @@ impl<L: ContactLaw> System<L> {
             corrected: self.impulse_correction && dt > 0.0,
             booked: self.law.viscous() && dt > 0.0,
             dt,
+            far: &self.far_ends,
         };
         let kin = Kinematics {
             x: &p.x,
@@ -71,6 +73,7 @@ impl<L: ContactLaw> System<L> {
             torque: &mut p.torque,
             given,
             first: 0,
+            block: 0,
         };
         let nudged = ctx.segments::<VIRIAL>(&kin, all, cut);
         self.segments.add_cross(&mut p.force, &mut p.torque);
@@ -174,6 +177,8 @@ struct Segment<'a, H> {
     /// Its cross entries.
     given: &'a mut [Given],
     first: usize,
+    /// The index of its first block in the list.
+    block: usize,
 }
 
 /// What every pair evaluation of one step shares.
@@ -186,6 +191,7 @@ struct PairContext<'a, L> {
     /// ([`ContactLaw::viscous`]).
     booked: bool,
     dt: f64,
+    far: &'a FarEnds,
 }
 
 impl<H> Segment<'_, H> {
@@ -215,6 +221,7 @@ impl<H> Segment<'_, H> {
             torque: ta,
             given: ga,
             first: self.first,
+            block: self.block,
         };
         let tail = Segment {
             pairs: pb,
@@ -227,6 +234,7 @@ impl<H> Segment<'_, H> {
             torque: tb,
             given: gb,
             first: particle,
+            block: self.block + blocks,
         };
         (head, tail)
     }
@@ -281,7 +289,8 @@ impl<L: ContactLaw> PairContext<'_, L> {
         let (first, end) = (s.first, s.first + s.force.len());
         let mut given = s.given;
         let mut nudged = false;
-        for (((pairs, out), nudge), ((dis, block_nudged), virial)) in s
+        self.far.fetch(s.block, k);
+        for (b, (((pairs, out), nudge), ((dis, block_nudged), virial))) in s
             .pairs
             .chunks_mut(BLOCK)
             .zip(s.out.chunks_mut(BLOCK))
@@ -292,7 +301,10 @@ impl<L: ContactLaw> PairContext<'_, L> {
                     .zip(s.nudged.iter_mut())
                     .zip(s.virial.iter_mut()),
             )
+            .enumerate()
         {
+            // The next block's far ends come while this one is evaluated.
+            self.far.fetch(s.block + b + 1, k);
             let mut d = Dissipation::default();
             let mut w = Matrix3::zeros();
             let mut in_block = NudgeRange::default();

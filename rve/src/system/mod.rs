@@ -18,6 +18,7 @@ mod checkpoint;
 mod diagnostics;
 mod erased;
 mod forces;
+mod prefetch;
 mod rebuild;
 mod segments;
 mod setup;
@@ -31,6 +32,7 @@ use crate::error::EngineError;
 use crate::neighbor::Pair;
 use crate::particles::Particles;
 use nalgebra::{Matrix3, Vector3};
+use prefetch::FarEnds;
 use rayon::prelude::*;
 use rebuild::displacement2;
 use segments::Segments;
@@ -76,6 +78,8 @@ pub struct System<L: ContactLaw> {
     pair_nudge: Vec<Vector3<f64>>,
     /// How the pair list is cut for the per-particle sums (a function of the list).
     segments: Segments,
+    /// The pairs whose far ends each block fetches ahead.
+    far_ends: FarEnds,
     v_pred: Vec<Vector3<f64>>,
     w_pred: Vec<Vector3<f64>>,
     /// What the contacts dissipated during the last step, per block of pairs.
@@ -137,6 +141,7 @@ impl<L: ContactLaw> System<L> {
             pair_force: Vec::new(),
             pair_nudge: Vec::new(),
             segments: Segments::default(),
+            far_ends: FarEnds::default(),
             v_pred: vec![Vector3::zeros(); n],
             w_pred: vec![Vector3::zeros(); n],
             block_dissipation: Vec::new(),

@@ -1,6 +1,7 @@
 //! The neighbour list's upkeep: when to rebuild (displacement since the last build
 //! against the skin), and the rebuild itself with the contact history carried over.
 
+use super::prefetch::FarEnds;
 use super::segments::Segments;
 use super::System;
 use crate::contact::ContactLaw;
@@ -98,6 +99,7 @@ impl<L: ContactLaw> System<L> {
         self.pairs = pairs;
         self.pair_nudge = vec![Vector3::zeros(); self.pairs.len()];
         self.segments = Segments::new(self.particles.len(), &self.pairs, self.shared());
+        self.far_ends = FarEnds::new(&self.pairs);
         self.s_at_build = self
             .particles
             .x

@@ -1,0 +1,115 @@
+//! The far ends of the pair list, fetched a block ahead of their evaluation.
+//!
+//! Along the Morton curve the `j` of most pairs lies within a few hundred particles of
+//! its `i`, whose data the core holds from the pairs just before; but one pair in five
+//! reaches further than [`FAR`] particles (20 % of the benchmark's pairs at N = 8000,
+//! 27 000 and 64 000; 13 % beyond 1024: the curve's jumps across the octants' faces, and
+//! the periodic images), and once the particles' arrays outgrow the caches (N ≈ 27 000
+//! on the benchmark's host) those ends come from memory, a line from each of seven
+//! arrays. Their indices are known from the list, so while a block of pairs is
+//! evaluated the kinematics of the next block's far ends are asked for. A prefetch has
+//! no architectural effect: the bits do not depend on it.
+//!
+//! Measured (BENCHMARKS.md, session 20): +5 % at N = 27 000 and +11 % at 64 000 on one
+//! thread; 10 instructions a particle-step more at N = 8000 (0.5 %), 5 at 1000.
+
+use super::forces::{Kinematics, BLOCK};
+use crate::neighbor::Pair;
+
+/// How far along the list a pair's `j` must be from its `i` to be fetched ahead (256
+/// and 1024 measured: 256 gave the larger gain at N = 64 000, and a prefetch of a line
+/// the core holds costs an instruction).
+const FAR: u32 = 256;
+
+/// The far ends of each block's pairs.
+#[derive(Clone, Debug, Default)]
+pub(super) struct FarEnds {
+    /// The first entry of each block, then the number of entries.
+    start: Vec<u32>,
+    /// The `j` of each far pair, in pair order.
+    j: Vec<u32>,
+}
+
+impl FarEnds {
+    pub(super) fn new<H>(pairs: &[Pair<H>]) -> Self {
+        let mut start = vec![0u32];
+        let mut j = Vec::new();
+        for block in pairs.chunks(BLOCK) {
+            j.extend(block.iter().filter(|p| p.j - p.i > FAR).map(|p| p.j));
+            start.push(j.len() as u32);
+        }
+        Self { start, j }
+    }
+
+    /// The far ends of block `b` (none if there is no such block).
+    fn ends(&self, b: usize) -> &[u32] {
+        match self.start.get(b..b + 2) {
+            Some(range) => &self.j[range[0] as usize..range[1] as usize],
+            None => &[],
+        }
+    }
+
+    /// Ask for the kinematics of block `b`'s far ends.
+    pub(super) fn fetch(&self, b: usize, k: &Kinematics) {
+        for &j in self.ends(b) {
+            fetch_end(k, j as usize);
+        }
+    }
+}
+
+/// Ask for the kinematics of particle `j`: the arrays a contact reads of its far end.
+#[inline(always)]
+fn fetch_end(k: &Kinematics, j: usize) {
+    touch(k.x, j);
+    touch(k.radius, j);
+    touch(k.v, j);
+    touch(k.w, j);
+    touch(k.v_pred, j);
+    touch(k.w_pred, j);
+    touch(k.inv_mass, j);
+}
+
+/// Ask for the cache line of `a[j]` into L2 (a hint; a no-op off x86-64).
+#[inline(always)]
+fn touch<T>(a: &[T], j: usize) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing architecturally and faults on no address; `j`
+    // is in bounds anyway (a pair's end).
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        _mm_prefetch::<_MM_HINT_T1>(a.as_ptr().wrapping_add(j) as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (a, j);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pair(i: u32, j: u32) -> Pair<()> {
+        Pair {
+            i,
+            j,
+            shift: 13,
+            prev_d2: f64::NAN,
+            history: (),
+        }
+    }
+
+    /// Each block lists exactly its pairs that reach further than FAR, in order.
+    #[test]
+    fn each_block_lists_its_far_ends_in_pair_order() {
+        let pairs: Vec<Pair<()>> = (0..3 * BLOCK as u32 + 7)
+            .map(|k| pair(k, k + if k % 5 == 0 { FAR + 1 + k } else { FAR }))
+            .collect();
+        let far = FarEnds::new(&pairs);
+        let blocks = pairs.chunks(BLOCK).count();
+        assert!(far.ends(blocks).is_empty(), "no block beyond the list");
+        for (b, block) in pairs.chunks(BLOCK).enumerate() {
+            let listed = far.ends(b);
+            let expected: Vec<u32> = block.iter().filter(|p| p.i % 5 == 0).map(|p| p.j).collect();
+            assert_eq!(listed, expected.as_slice(), "block {b}");
+        }
+    }
+}
