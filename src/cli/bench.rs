@@ -403,13 +403,14 @@ fn run_scaling(args: &BenchArgs) -> Result<(), String> {
         "scene: periodic simple shear, phi = 0.64, dt = {LAMMPS_DT}; {BURSTS} alternating bursts each of 1 and {t} threads"
     );
     println!(
-        "{:>7} {:>7} {:>20} {:>20} {:>15} {:>12}",
+        "{:>7} {:>7} {:>20} {:>20} {:>15} {:>12} {:>11}",
         "N",
         "steps",
         "1 thread [p-steps/s]",
         format!("{t} threads [p-steps/s]"),
         "median ratio",
-        "range"
+        "range",
+        "best ratio"
     );
     for &n in &args.sizes {
         let pack = packing(&args.packings, n)?;
@@ -419,12 +420,16 @@ fn run_scaling(args: &BenchArgs) -> Result<(), String> {
         let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
             (lo.min(r), hi.max(r))
         });
+        // A shared machine's load only ever slows a burst: the fastest bursts of each
+        // count are the least disturbed, and their ratio the steadiest estimate.
+        let fastest = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
         println!(
-            "{n:>7} {steps:>7} {:>20.3e} {:>20.3e} {:>15.2} {:>12}",
-            median(one),
-            median(many),
+            "{n:>7} {steps:>7} {:>20.3e} {:>20.3e} {:>15.2} {:>12} {:>11.2}",
+            median(one.clone()),
+            median(many.clone()),
             median(ratios),
-            format!("{lo:.2}–{hi:.2}")
+            format!("{lo:.2}–{hi:.2}"),
+            fastest(&many) / fastest(&one)
         );
     }
     Ok(())
