@@ -25,6 +25,21 @@ pub struct Pair<H> {
     pub history: H,
 }
 
+#[cfg(test)]
+impl Pair<()> {
+    /// The pair (i, j) in the same image, with no history yet (for the tests of how a
+    /// list is cut).
+    pub(crate) fn between(i: u32, j: u32) -> Self {
+        Pair {
+            i,
+            j,
+            shift: shift_index([0, 0, 0]),
+            prev_d2: f64::NAN,
+            history: (),
+        }
+    }
+}
+
 /// The 27 lattice offsets `m ∈ {−1,0,1}³`, in the order of [`shift_index`].
 pub const SHIFTS: [[i32; 3]; 27] = {
     let mut s = [[0i32; 3]; 27];

@@ -87,21 +87,11 @@ fn touch<T>(a: &[T], j: usize) {
 mod tests {
     use super::*;
 
-    fn pair(i: u32, j: u32) -> Pair<()> {
-        Pair {
-            i,
-            j,
-            shift: 13,
-            prev_d2: f64::NAN,
-            history: (),
-        }
-    }
-
     /// Each block lists exactly its pairs that reach further than FAR, in order.
     #[test]
     fn each_block_lists_its_far_ends_in_pair_order() {
         let pairs: Vec<Pair<()>> = (0..3 * BLOCK as u32 + 7)
-            .map(|k| pair(k, k + if k % 5 == 0 { FAR + 1 + k } else { FAR }))
+            .map(|k| Pair::between(k, k + if k % 5 == 0 { FAR + 1 + k } else { FAR }))
             .collect();
         let far = FarEnds::new(&pairs);
         let blocks = pairs.chunks(BLOCK).count();

@@ -147,16 +147,6 @@ impl Segments {
 mod tests {
     use super::*;
 
-    fn pair(i: u32, j: u32) -> Pair<()> {
-        Pair {
-            i,
-            j,
-            shift: 13,
-            prev_d2: f64::NAN,
-            history: (),
-        }
-    }
-
     /// Every pair's two ends are either owned by its segment or its segment's next
     /// cross entry, in pair order, as the tasks walk them; the owned ranges tile the
     /// particles.
@@ -166,7 +156,7 @@ mod tests {
         let n = 3000u32;
         let mut pairs: Vec<Pair<()>> = (0..n)
             .flat_map(|i| [1, 5, 40].map(move |d| (i, (i + d) % n)))
-            .map(|(a, b)| pair(a.min(b), a.max(b)))
+            .map(|(a, b)| Pair::between(a.min(b), a.max(b)))
             .collect();
         pairs.sort_by_key(|p| (p.i, p.j));
         let s = Segments::new(n as usize, &pairs, true);
@@ -204,7 +194,11 @@ mod tests {
     /// A step not shared out is one segment that owns everything.
     #[test]
     fn an_unshared_list_is_one_segment_without_cross_entries() {
-        let pairs = vec![pair(0, 1), pair(0, 7), pair(3, 9)];
+        let pairs = vec![
+            Pair::between(0, 1),
+            Pair::between(0, 7),
+            Pair::between(3, 9),
+        ];
         let s = Segments::new(10, &pairs, false);
         assert_eq!((s.count(), s.first.clone()), (1, vec![0, 10]));
         assert!(s.cross.is_empty() && s.slot.is_empty() && s.start == [0, 0]);
