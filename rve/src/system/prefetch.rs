@@ -10,8 +10,8 @@
 //! evaluated the kinematics of the next block's far ends are asked for. A prefetch has
 //! no architectural effect: the bits do not depend on it.
 //!
-//! Measured (BENCHMARKS.md, session 20): +5 % at N = 27 000 and +11 % at 64 000 on one
-//! thread; 10 instructions a particle-step more at N = 8000 (0.5 %), 5 at 1000.
+//! Measured (BENCHMARKS.md, session 20): +5 % at N = 27 000 and +8 to +11 % at 64 000
+//! on one thread; 10 instructions a particle-step more at N = 8000 (0.5 %), 5 at 1000.
 
 use super::forces::{Kinematics, BLOCK};
 use crate::neighbor::Pair;
