@@ -19,7 +19,7 @@
 //! The encoding is MessagePack (structs as arrays): an `f64` is its 8 bytes, so every
 //! value (NaN and ±∞ included) comes back with the same bits.
 
-use super::forces::BLOCK;
+use super::forces::{Body, BLOCK};
 use super::prefetch::FarEnds;
 use super::segments::Segments;
 use super::{Counters, System};
@@ -81,8 +81,8 @@ impl<L: ContactLaw> System<L> {
             pairs: self.pairs.clone(),
             pair_force: self.pair_force.clone(),
             pair_nudge: self.pair_nudge.clone(),
-            v_pred: self.v_pred.clone(),
-            w_pred: self.w_pred.clone(),
+            v_pred: self.bodies.iter().map(|b| b.v_pred).collect(),
+            w_pred: self.bodies.iter().map(|b| b.w_pred).collect(),
             dissipated: self.dissipated,
             block_virial: self.block_virial.clone(),
             s_at_build: self.s_at_build.clone(),
@@ -161,8 +161,10 @@ impl<L: ContactLaw> System<L> {
         self.pair_nudge = s.pair_nudge;
         self.segments = Segments::new(n, &self.pairs, self.shared());
         self.far_ends = FarEnds::new(&self.pairs);
-        self.v_pred = s.v_pred;
-        self.w_pred = s.w_pred;
+        self.bodies = Body::at_rest(&self.particles);
+        for ((b, v), w) in self.bodies.iter_mut().zip(s.v_pred).zip(s.w_pred) {
+            (b.v_pred, b.w_pred) = (v, w);
+        }
         self.block_dissipation.clear();
         self.dissipated = s.dissipated;
         self.block_virial = s.block_virial;

@@ -1,7 +1,7 @@
 //! What the driver reads off a system between steps: stress, powers, energies, counts,
 //! the snapshot for coarse graining. Not the time loop.
 
-use super::forces::{contact_state, Kinematics, BLOCK};
+use super::forces::{contact_state, Body, Kinematics, BLOCK};
 use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
@@ -97,14 +97,9 @@ impl<L: ContactLaw> System<L> {
         let images = image_vectors(&self.cell);
         let p = &self.particles;
         // Full-step velocities for both sets: this is a diagnostic, not a force.
+        let body = Body::at_rest(p);
         let kin = Kinematics {
-            x: &p.x,
-            v: &p.v,
-            w: &p.w,
-            v_pred: &p.v,
-            w_pred: &p.w,
-            radius: &p.radius,
-            inv_mass: &p.inv_mass,
+            body: &body,
             half_dt: 0.0,
         };
         for (pair, f) in self.pairs.iter().zip(&self.pair_force) {

@@ -8,6 +8,7 @@ use super::segments::{Cut, Given};
 use super::System;
 use crate::contact::{ContactLaw, ContactState, Dissipation, PairForce};
 use crate::neighbor::{image_vectors, Pair};
+use crate::particles::Particles;
 use nalgebra::{Matrix3, Vector3};
 
 /// Pairs per block of the dissipation sums: each block is summed in pair order, the
@@ -52,13 +53,7 @@ impl<L: ContactLaw> System<L> {
             far: &self.far_ends,
         };
         let kin = Kinematics {
-            x: &p.x,
-            v: &p.v,
-            w: &p.w,
-            v_pred: &self.v_pred,
-            w_pred: &self.w_pred,
-            radius: &p.radius,
-            inv_mass: &p.inv_mass,
+            body: &self.bodies,
             half_dt: 0.5 * dt,
         };
         let (cut, given) = self.segments.tasks();
@@ -115,17 +110,43 @@ impl<L: ContactLaw> System<L> {
     }
 }
 
-/// The particle arrays a contact reads.
-pub(super) struct Kinematics<'a> {
-    pub(super) x: &'a [Vector3<f64>],
+/// What a contact reads of a particle, in one record of 136 bytes: three cache lines.
+/// A pair's far end (one pair in five reaches beyond a few hundred particles along the
+/// curve) missed a line in each of seven arrays when these were apart.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Body {
+    /// With the radius in the first 32 bytes: all that a pair apart reads.
+    pub(super) x: Vector3<f64>,
+    pub(super) radius: f64,
+    pub(super) inv_mass: f64,
     /// Half-step velocities (spring increments).
-    pub(super) v: &'a [Vector3<f64>],
-    pub(super) w: &'a [Vector3<f64>],
+    pub(super) v: Vector3<f64>,
+    pub(super) w: Vector3<f64>,
     /// Predicted end-of-step velocities (dashpots).
-    pub(super) v_pred: &'a [Vector3<f64>],
-    pub(super) w_pred: &'a [Vector3<f64>],
-    pub(super) radius: &'a [f64],
-    pub(super) inv_mass: &'a [f64],
+    pub(super) v_pred: Vector3<f64>,
+    pub(super) w_pred: Vector3<f64>,
+}
+
+impl Body {
+    /// The bodies of `p` now, with its velocities for both sets.
+    pub(super) fn at_rest(p: &Particles) -> Vec<Body> {
+        (0..p.len())
+            .map(|k| Body {
+                x: p.x[k],
+                v: p.v[k],
+                w: p.w[k],
+                v_pred: p.v[k],
+                w_pred: p.w[k],
+                radius: p.radius[k],
+                inv_mass: p.inv_mass[k],
+            })
+            .collect()
+    }
+}
+
+/// What the contacts of a pass read of the particles.
+pub(super) struct Kinematics<'a> {
+    pub(super) body: &'a [Body],
     /// Half the step the springs advance by (zero: the geometry of now).
     pub(super) half_dt: f64,
 }
@@ -368,10 +389,11 @@ impl<L: ContactLaw> PairContext<'_, L> {
         w: &mut Matrix3<f64>,
     ) -> Outcome {
         let (i, j) = (pair.i as usize, pair.j as usize);
-        let r = k.x[i] - k.x[j] - self.images[pair.shift as usize];
+        let (bi, bj) = (&k.body[i], &k.body[j]);
+        let r = bi.x - bj.x - self.images[pair.shift as usize];
         let d2 = r.norm_squared();
-        let touch = k.radius[i] + k.radius[j];
-        let reach = touch + self.law.reach(k.radius[i], k.radius[j], &pair.history);
+        let touch = bi.radius + bj.radius;
+        let reach = touch + self.law.reach(bi.radius, bj.radius, &pair.history);
         let outcome = self.force(k, (i, j), r, d2, (touch, reach), pair, o, nu, d);
         if VIRIAL && outcome != Outcome::Apart && d2 < reach * reach {
             *w -= r * o.force.transpose();
@@ -584,8 +606,9 @@ impl<L: ContactLaw> PairContext<'_, L> {
     /// work of its impulse correction is dissipated with them.
     #[inline]
     fn power(&self, k: &Kinematics, i: usize, j: usize, r: Vector3<f64>, f: &PairForce) -> f64 {
-        let rel = k.v_pred[i] - k.v_pred[j] + self.l * r;
-        f.force.dot(&rel) + f.torque_i.dot(&k.w_pred[i]) + f.torque_j.dot(&k.w_pred[j])
+        let (bi, bj) = (&k.body[i], &k.body[j]);
+        let rel = bi.v_pred - bj.v_pred + self.l * r;
+        f.force.dot(&rel) + f.torque_i.dot(&bi.w_pred) + f.torque_j.dot(&bj.w_pred)
     }
 
     /// The force's jump at touching: the contact force at δ = 0⁺ less the long-range
@@ -622,14 +645,15 @@ pub(super) fn contact_state(
     distance_prev_sq: f64,
 ) -> ContactState {
     let n = r / d;
-    let (ri, rj) = (k.radius[i], k.radius[j]);
+    let (bi, bj) = (&k.body[i], &k.body[j]);
+    let (ri, rj) = (bi.radius, bj.radius);
     let overlap = ri + rj - d;
     let (ai, aj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     // The affine part L r does not depend on which periodic image of j touches i.
     let affine = l * r;
-    let rel = k.v_pred[i] - k.v_pred[j] + affine;
-    let rel_half = k.v[i] - k.v[j] + affine;
-    let spin = k.w_pred[i] * ai + k.w_pred[j] * aj;
+    let rel = bi.v_pred - bj.v_pred + affine;
+    let rel_half = bi.v - bj.v + affine;
+    let spin = bi.w_pred * ai + bj.w_pred * aj;
     let rn = n.dot(&rel);
     // The half-step velocities increment the springs over the step, so they take the
     // geometry of the half step, r − (dt/2) ṙ to first order (normal and arms): with
@@ -640,7 +664,7 @@ pub(super) fn contact_state(
     let n_half = n - (rel_half - n * rn_half) * (k.half_dt / d);
     let overlap_half = overlap + rn_half * k.half_dt;
     let (ai_half, aj_half) = (ri - 0.5 * overlap_half, rj - 0.5 * overlap_half);
-    let spin_half = k.w[i] * ai_half + k.w[j] * aj_half;
+    let spin_half = bi.w * ai_half + bj.w * aj_half;
     let rn_mid = n_half.dot(&rel_half);
     ContactState {
         n,
@@ -651,11 +675,11 @@ pub(super) fn contact_state(
         vt_half: rel_half - n_half * rn_mid + n_half.cross(&spin_half),
         n_half,
         overlap_half,
-        w_rel: k.w_pred[i] - k.w_pred[j],
-        w_rel_half: k.w[i] - k.w[j],
+        w_rel: bi.w_pred - bj.w_pred,
+        w_rel_half: bi.w - bj.w,
         radius_i: ri,
         radius_j: rj,
-        m_red: 1.0 / (k.inv_mass[i] + k.inv_mass[j]),
+        m_red: 1.0 / (bi.inv_mass + bj.inv_mass),
         r_eff: ri * rj / (ri + rj),
         distance_prev_sq,
     }

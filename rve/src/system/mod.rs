@@ -31,6 +31,7 @@ use crate::contact::{ContactLaw, Dissipation, PairForce};
 use crate::error::EngineError;
 use crate::neighbor::Pair;
 use crate::particles::Particles;
+use forces::Body;
 use nalgebra::{Matrix3, Vector3};
 use prefetch::FarEnds;
 use rayon::prelude::*;
@@ -80,8 +81,9 @@ pub struct System<L: ContactLaw> {
     segments: Segments,
     /// The pairs whose far ends each block fetches ahead.
     far_ends: FarEnds,
-    v_pred: Vec<Vector3<f64>>,
-    w_pred: Vec<Vector3<f64>>,
+    /// The particles as the contacts read them, written by each step's first pass
+    /// (positions again by a rebuild's wrap).
+    bodies: Vec<Body>,
     /// What the contacts dissipated during the last step, per block of pairs.
     block_dissipation: Vec<Dissipation>,
     /// The pairs of the block that set a position correction in the last step.
@@ -121,7 +123,6 @@ impl<L: ContactLaw> System<L> {
         let skin = options.skin_fraction * 2.0 * particles.max_radius();
         let list_cutoff =
             2.0 * particles.max_radius() + law.max_reach(particles.max_radius()) + skin;
-        let n = particles.len();
         let impulse_correction = law.jumps_at_touch();
         let mut sys = Self {
             particles,
@@ -142,8 +143,7 @@ impl<L: ContactLaw> System<L> {
             pair_nudge: Vec::new(),
             segments: Segments::default(),
             far_ends: FarEnds::default(),
-            v_pred: vec![Vector3::zeros(); n],
-            w_pred: vec![Vector3::zeros(); n],
+            bodies: Vec::new(),
             block_dissipation: Vec::new(),
             block_nudged: Vec::new(),
             virial: options.virial,
@@ -152,9 +152,8 @@ impl<L: ContactLaw> System<L> {
             s_at_build: Vec::new(),
             h_at_build_inv: Matrix3::identity(),
         };
+        sys.bodies = Body::at_rest(&sys.particles);
         sys.rebuild()?;
-        sys.v_pred.copy_from_slice(&sys.particles.v);
-        sys.w_pred.copy_from_slice(&sys.particles.w);
         // The initial evaluation must not stretch the tangential springs: dt = 0.
         sys.compute_forces(0.0);
         Ok(sys)
@@ -240,34 +239,42 @@ impl<L: ContactLaw> System<L> {
             p.x.par_chunks_mut(chunk),
             p.v.par_chunks_mut(chunk),
             p.w.par_chunks_mut(chunk),
-            self.v_pred.par_chunks_mut(chunk),
-            self.w_pred.par_chunks_mut(chunk),
+            self.bodies.par_chunks_mut(chunk),
             p.force.par_chunks(chunk),
             p.torque.par_chunks(chunk),
+            p.radius.par_chunks(chunk),
             p.inv_mass.par_chunks(chunk),
             p.inv_inertia.par_chunks(chunk),
             self.s_at_build.par_chunks(chunk),
         )
             .into_par_iter()
-            .map(|(x, v, w, vp, wp, f, t, im, ii, s0)| {
+            .map(|(x, v, w, b, f, t, r, im, ii, s0)| {
                 // All of one length (re-sliced, so that the indexing needs no checks).
                 let n = x.len();
-                let (v, w, vp, wp) = (&mut v[..n], &mut w[..n], &mut vp[..n], &mut wp[..n]);
-                let (f, t, im, ii, s0) = (&f[..n], &t[..n], &im[..n], &ii[..n], &s0[..n]);
+                let (v, w, b) = (&mut v[..n], &mut w[..n], &mut b[..n]);
+                let (f, t, r, im, ii, s0) =
+                    (&f[..n], &t[..n], &r[..n], &im[..n], &ii[..n], &s0[..n]);
                 let mut max_d2 = 0.0f64;
                 for k in 0..n {
                     let a = f[k] * im[k] - l * v[k];
                     let alpha = t[k] * ii[k];
                     v[k] += a * half;
                     w[k] += alpha * half;
-                    // v_{n+1} ≈ v_{n+1/2} + dt/2 a_n: second order, for the dashpots.
-                    vp[k] = v[k] + a * half;
-                    wp[k] = w[k] + alpha * half;
                     x[k] += v[k] * dt;
                     if let Some(m) = affine {
                         x[k] = m * x[k];
                     }
                     max_d2 = max_d2.max(displacement2(&x[k], &h, &s0[k]));
+                    b[k] = Body {
+                        x: x[k],
+                        v: v[k],
+                        w: w[k],
+                        // v_{n+1} ≈ v_{n+1/2} + dt/2 a_n: second order, for the dashpots.
+                        v_pred: v[k] + a * half,
+                        w_pred: w[k] + alpha * half,
+                        radius: r[k],
+                        inv_mass: im[k],
+                    };
                 }
                 max_d2
             })

@@ -5,13 +5,14 @@
 //! reaches further than [`FAR`] particles (20 % of the benchmark's pairs at N = 8000,
 //! 27 000 and 64 000; 13 % beyond 1024: the curve's jumps across the octants' faces, and
 //! the periodic images), and once the particles' arrays outgrow the caches (N ≈ 27 000
-//! on the benchmark's host) those ends come from memory, a line from each of seven
-//! arrays. Their indices are known from the list, so while a block of pairs is
-//! evaluated the kinematics of the next block's far ends are asked for. A prefetch has
-//! no architectural effect: the bits do not depend on it.
+//! on the benchmark's host) those ends come from memory: the three lines of their
+//! [`Body`](super::forces::Body). Their indices are known from the list, so while a
+//! block of pairs is evaluated the records of the next block's far ends are asked for.
+//! A prefetch has no architectural effect: the bits do not depend on it.
 //!
-//! Measured (BENCHMARKS.md, session 20): +5 % at N = 27 000 and +8 to +11 % at 64 000
-//! on one thread; 10 instructions a particle-step more at N = 8000 (0.5 %), 5 at 1000.
+//! Measured (BENCHMARKS.md, session 20, when the ends were seven arrays): +5 % at
+//! N = 27 000 and +8 to +11 % at 64 000 on one thread; 10 instructions a particle-step
+//! more at N = 8000 (0.5 %), 5 at 1000.
 
 use super::forces::{Kinematics, BLOCK};
 use crate::neighbor::Pair;
@@ -57,30 +58,28 @@ impl FarEnds {
     }
 }
 
-/// Ask for the kinematics of particle `j`: the arrays a contact reads of its far end.
+/// Ask for the record of particle `j`: its three cache lines (136 bytes at any offset
+/// of 8 in a line span three, and `+ 64`, `+ 128` fall in the second and third).
 #[inline(always)]
 fn fetch_end(k: &Kinematics, j: usize) {
-    touch(k.x, j);
-    touch(k.radius, j);
-    touch(k.v, j);
-    touch(k.w, j);
-    touch(k.v_pred, j);
-    touch(k.w_pred, j);
-    touch(k.inv_mass, j);
+    let body = k.body.as_ptr().wrapping_add(j) as *const i8;
+    for offset in [0, 64, 128] {
+        touch(body.wrapping_add(offset));
+    }
 }
 
-/// Ask for the cache line of `a[j]` into L2 (a hint; a no-op off x86-64).
+/// Ask for the cache line at `address` into L2 (a hint; a no-op off x86-64).
 #[inline(always)]
-fn touch<T>(a: &[T], j: usize) {
+fn touch(address: *const i8) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch reads nothing architecturally and faults on no address; `j`
-    // is in bounds anyway (a pair's end).
+    // SAFETY: a prefetch reads nothing architecturally and faults on no address; this
+    // one is inside a pair's end's record anyway.
     unsafe {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
-        _mm_prefetch::<_MM_HINT_T1>(a.as_ptr().wrapping_add(j) as *const i8);
+        _mm_prefetch::<_MM_HINT_T1>(address);
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (a, j);
+    let _ = address;
 }
 
 #[cfg(test)]

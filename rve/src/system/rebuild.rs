@@ -76,12 +76,14 @@ impl<L: ContactLaw> System<L> {
             .particles
             .x
             .par_iter_mut()
+            .zip(&mut self.bodies)
             .with_min_len(task)
-            .map(|x| {
+            .map(|(x, b)| {
                 if !x.iter().all(|c| c.is_finite()) {
                     return 1usize;
                 }
                 *x = cell.wrap(x).0;
+                b.x = *x;
                 0
             })
             .sum::<usize>();
