@@ -310,7 +310,8 @@ impl<L: ContactLaw> PairContext<'_, L> {
         let (first, end) = (s.first, s.first + s.force.len());
         let mut given = s.given;
         let mut nudged = false;
-        self.far.fetch(s.block, k);
+        let mut ahead = s.pairs.first().map_or(0, |p| p.i as usize);
+        self.far.fetch(s.block, k, &mut ahead);
         for (b, (((pairs, out), nudge), ((dis, block_nudged), virial))) in s
             .pairs
             .chunks_mut(BLOCK)
@@ -325,7 +326,7 @@ impl<L: ContactLaw> PairContext<'_, L> {
             .enumerate()
         {
             // The next block's far ends come while this one is evaluated.
-            self.far.fetch(s.block + b + 1, k);
+            self.far.fetch(s.block + b + 1, k, &mut ahead);
             let mut d = Dissipation::default();
             let mut w = Matrix3::zeros();
             let mut in_block = NudgeRange::default();

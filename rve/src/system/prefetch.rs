@@ -22,9 +22,11 @@ use crate::neighbor::Pair;
 /// the core holds costs an instruction).
 const FAR: u32 = 256;
 
-/// The far ends of each block's pairs.
+/// The ends of each block's pairs: how far its near ends reach, and its far ends.
 #[derive(Clone, Debug, Default)]
 pub(super) struct FarEnds {
+    /// One past the last particle each block reads but its far ends.
+    reach: Vec<u32>,
     /// The first entry of each block, then the number of entries.
     start: Vec<u32>,
     /// The `j` of each far pair, in pair order.
@@ -34,12 +36,15 @@ pub(super) struct FarEnds {
 impl FarEnds {
     pub(super) fn new<H>(pairs: &[Pair<H>]) -> Self {
         let mut start = vec![0u32];
-        let mut j = Vec::new();
+        let (mut reach, mut j) = (Vec::new(), Vec::new());
         for block in pairs.chunks(BLOCK) {
-            j.extend(block.iter().filter(|p| p.j - p.i > FAR).map(|p| p.j));
+            let near = |p: &&Pair<H>| p.j - p.i <= FAR;
+            let last = block.iter().filter(near).map(|p| p.j).max();
+            reach.push(last.unwrap_or(0).max(block[block.len() - 1].i) + 1);
+            j.extend(block.iter().filter(|p| !near(p)).map(|p| p.j));
             start.push(j.len() as u32);
         }
-        Self { start, j }
+        Self { reach, start, j }
     }
 
     /// The far ends of block `b` (none if there is no such block).
@@ -50,8 +55,26 @@ impl FarEnds {
         }
     }
 
-    /// Ask for the kinematics of block `b`'s far ends.
-    pub(super) fn fetch(&self, b: usize, k: &Kinematics) {
+    /// Ask for the records block `b` reads: those of its particles from `ahead` (the
+    /// first not asked for yet, which moves on) to its reach, and its far ends'. The
+    /// near ends lie up to [`FAR`] particles, 35 kB of records, ahead of the pairs'
+    /// `i`: further than the hardware's own prefetch of the `i` stream runs, and the
+    /// step's first pass has written every record since (8.7 MB at N = 64 000).
+    pub(super) fn fetch(&self, b: usize, k: &Kinematics, ahead: &mut usize) {
+        let Some(&reach) = self.reach.get(b) else {
+            return;
+        };
+        let to = (reach as usize).min(k.body.len());
+        if *ahead < to {
+            let run = k.body[*ahead..to].as_ptr_range();
+            let (first, end) = (run.start as *const i8, run.end as *const i8);
+            let bytes = end as usize - first as usize;
+            for offset in (0..bytes).step_by(64) {
+                touch(first.wrapping_add(offset));
+            }
+            touch(end.wrapping_sub(1));
+            *ahead = to;
+        }
         for &j in self.ends(b) {
             fetch_end(k, j as usize);
         }
