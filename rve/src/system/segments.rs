@@ -1,7 +1,7 @@
 //! The pair list cut into segments for the per-particle force sums, so that threads
 //! can scatter forces without a second pass over the pairs.
 //!
-//! A segment is a fixed run of [`SEGMENT`] pairs (whole blocks of the dissipation and
+//! A segment is a run of [`SEGMENT`] pairs, or a 32nd of a longer list (whole blocks of the dissipation and
 //! virial sums). It owns the particles from its first pair's `i` up to the next
 //! segment's, and its task adds its pairs' forces to them directly, in pair order.
 //! What its pairs give to particles it does not own (the cross entries: a `j` beyond
@@ -25,6 +25,18 @@ use nalgebra::Vector3;
 /// pairs have a cross entry (measured on the benchmark's packings, N = 8000 and
 /// 64 000: 25.6 % and 25.5 %).
 pub(super) const SEGMENT: usize = 8 * BLOCK;
+
+/// A longer list is cut into segments of a 32nd of its pairs (up to [`MAX_SEGMENT`]):
+/// the larger a segment's region, the fewer of its pairs reach out of it (a surface
+/// against a volume), and once the particles outgrow the caches every cross entry is
+/// a scattered write and a scattered sum. Measured at N = 64 000 (292 000 pairs,
+/// segments of 9216): +6 % on one thread against segments of 2048 (BENCHMARKS.md,
+/// session 21); 32 segments still share 2 threads evenly.
+const LIST_SHARE: usize = 32;
+
+/// The longest segment: 64 blocks, so that a list of a million pairs still has 64
+/// segments (61) for the threads of a larger machine.
+const MAX_SEGMENT: usize = 64 * BLOCK;
 
 /// A cross entry: the force and the torque its particle receives from one pair.
 pub(super) type Given = [Vector3<f64>; 2];
@@ -71,7 +83,14 @@ impl Segments {
     /// The segments of `pairs` (sorted by `(i, j)`) over `n` particles: one if the step
     /// is not `shared` out.
     pub(super) fn new<H>(n: usize, pairs: &[Pair<H>], shared: bool) -> Self {
-        let len = if shared { SEGMENT } else { pairs.len().max(1) };
+        let len = if shared {
+            (pairs.len() / LIST_SHARE)
+                .div_ceil(BLOCK)
+                .clamp(SEGMENT / BLOCK, MAX_SEGMENT / BLOCK)
+                * BLOCK
+        } else {
+            pairs.len().max(1)
+        };
         let mut first: Vec<u32> = pairs.iter().step_by(len).map(|p| p.i).collect();
         if first.is_empty() {
             first.push(0);
@@ -189,6 +208,20 @@ mod tests {
         assert_eq!(entry, *s.start.last().unwrap() as usize);
         assert_eq!((s.slot.len(), s.given.len()), (entry, entry));
         assert!(entry > 0);
+    }
+
+    /// A long list is cut in a 32nd of its pairs, whole blocks, up to the longest
+    /// segment; a short one in segments of SEGMENT.
+    #[test]
+    fn long_lists_have_longer_segments() {
+        let length = |pairs: usize| {
+            let list: Vec<Pair<()>> = (0..pairs as u32).map(|k| Pair::between(k, k + 1)).collect();
+            Segments::new(pairs + 1, &list, true).len
+        };
+        assert_eq!(length(36_500), SEGMENT);
+        // 200 000 / 32 = 6250 pairs: 25 blocks.
+        assert_eq!(length(200_000), 25 * BLOCK);
+        assert_eq!(length(1_000_000), MAX_SEGMENT);
     }
 
     /// A step not shared out is one segment that owns everything.
