@@ -23,6 +23,12 @@ pub struct BenchArgs {
     /// Particle-steps per size (steps = this / N, at least 200).
     #[arg(long, default_value_t = 2.0e7)]
     pub work: f64,
+    /// Steps per size instead of --work: every size is sheared to the same strain, so
+    /// that the sizes' costs compare one state. With --work a small system runs
+    /// further and gathers contacts (N = 1000: Z = 2.26 after 200 steps, 2.60 after
+    /// 10 000), which makes each of its particle-steps dearer.
+    #[arg(long, conflicts_with = "work")]
+    pub steps: Option<u64>,
     /// Threads for grainlaw (the figure is reported per core).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
@@ -43,12 +49,20 @@ pub struct BenchArgs {
     #[arg(long)]
     pub cg: bool,
     /// Benchmark the threads instead: the scene on 1 thread and on --threads threads,
-    /// in alternating bursts in the same process (ten each, --work / 10 particle-steps a
-    /// burst), so that both see the same load of a shared machine; prints the rates and
+    /// in alternating bursts in the same process (ten each, a tenth of the work or the
+    /// steps a burst), so that both see the same load of a shared machine; prints the rates and
     /// the median of the bursts' ratios, and fails if the two runs' states differ in any
     /// bit at the end.
     #[arg(long)]
     pub scaling: bool,
+}
+
+impl BenchArgs {
+    /// The steps of each of `parts` runs of `n` particles (at least `least`).
+    fn steps_of(&self, n: usize, parts: usize, least: u64) -> u64 {
+        let total = self.steps.map_or(self.work / n as f64, |s| s as f64);
+        ((total / parts as f64) as u64).max(least)
+    }
 }
 
 /// The benchmark's contact law (LAMMPS `gran/hooke/history 1e5 NULL 200 NULL 0.5 1`:
@@ -323,7 +337,7 @@ fn run_kernels(args: &BenchArgs) -> Result<(), String> {
     );
     for &n in &args.sizes {
         let pack = packing(&args.packings, n)?;
-        let steps = ((args.work / n as f64) as u64).max(200);
+        let steps = args.steps_of(n, 1, 200);
         let mut ratios = Vec::new();
         for _ in 0..3 {
             let (cheap, _) = pool.install(|| run_law(&pack, &laws[0].1, steps))?;
@@ -414,7 +428,7 @@ fn run_scaling(args: &BenchArgs) -> Result<(), String> {
     );
     for &n in &args.sizes {
         let pack = packing(&args.packings, n)?;
-        let steps = ((args.work / BURSTS as f64 / n as f64) as u64).max(20);
+        let steps = args.steps_of(n, BURSTS, 20);
         let (one, many) = scaling(&pack, t, BURSTS, steps)?;
         let ratios: Vec<f64> = many.iter().zip(&one).map(|(m, o)| m / o).collect();
         let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
@@ -453,7 +467,7 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
     );
     for &n in &args.sizes {
         let pack = packing(&args.packings, n)?;
-        let steps = ((args.work / n as f64) as u64).max(200);
+        let steps = args.steps_of(n, 1, 200);
         let (ours, z) = pool.install(|| run_grainlaw(&pack, steps))?;
         let ours = ours / args.threads.max(1) as f64;
         let theirs = if args.lammps {
