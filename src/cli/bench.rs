@@ -50,9 +50,9 @@ pub struct BenchArgs {
     pub cg: bool,
     /// Benchmark the threads instead: the scene on 1 thread and on --threads threads,
     /// in alternating bursts in the same process (ten each, a tenth of the work or the
-    /// steps a burst), so that both see the same load of a shared machine; prints the rates and
-    /// the median of the bursts' ratios, and fails if the two runs' states differ in any
-    /// bit at the end.
+    /// steps a burst), so that both see the same load of a shared machine; prints the
+    /// rates and the median of the bursts' ratios, and fails if the two runs' states
+    /// differ in any bit at the end.
     #[arg(long)]
     pub scaling: bool,
 }

@@ -161,7 +161,7 @@ impl<L: ContactLaw> System<L> {
         self.pair_nudge = s.pair_nudge;
         self.segments = Segments::new(n, &self.pairs, self.shared());
         self.far_ends = FarEnds::new(&self.pairs);
-        self.bodies = Body::at_rest(&self.particles);
+        self.bodies = Body::of(&self.particles);
         for ((b, v), w) in self.bodies.iter_mut().zip(s.v_pred).zip(s.w_pred) {
             (b.v_pred, b.w_pred) = (v, w);
         }

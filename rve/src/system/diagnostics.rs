@@ -97,7 +97,7 @@ impl<L: ContactLaw> System<L> {
         let images = image_vectors(&self.cell);
         let p = &self.particles;
         // Full-step velocities for both sets: this is a diagnostic, not a force.
-        let body = Body::at_rest(p);
+        let body = Body::of(p);
         let kin = Kinematics {
             body: &body,
             half_dt: 0.0,

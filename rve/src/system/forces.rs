@@ -128,8 +128,8 @@ pub(super) struct Body {
 }
 
 impl Body {
-    /// The bodies of `p` now, with its velocities for both sets.
-    pub(super) fn at_rest(p: &Particles) -> Vec<Body> {
+    /// The records of `p` as it is, its velocities standing for both sets.
+    pub(super) fn of(p: &Particles) -> Vec<Body> {
         (0..p.len())
             .map(|k| Body {
                 x: p.x[k],

@@ -152,7 +152,7 @@ impl<L: ContactLaw> System<L> {
             s_at_build: Vec::new(),
             h_at_build_inv: Matrix3::identity(),
         };
-        sys.bodies = Body::at_rest(&sys.particles);
+        sys.bodies = Body::of(&sys.particles);
         sys.rebuild()?;
         // The initial evaluation must not stretch the tangential springs: dt = 0.
         sys.compute_forces(0.0);

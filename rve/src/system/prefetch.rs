@@ -109,9 +109,10 @@ fn touch(address: *const i8) {
 mod tests {
     use super::*;
 
-    /// Each block lists exactly its pairs that reach further than FAR, in order.
+    /// Each block lists exactly its pairs that reach further than FAR, in order, and
+    /// how far its near pairs reach.
     #[test]
-    fn each_block_lists_its_far_ends_in_pair_order() {
+    fn each_block_lists_its_reach_and_far_ends_in_pair_order() {
         let pairs: Vec<Pair<()>> = (0..3 * BLOCK as u32 + 7)
             .map(|k| Pair::between(k, k + if k % 5 == 0 { FAR + 1 + k } else { FAR }))
             .collect();
@@ -122,6 +123,9 @@ mod tests {
             let listed = far.ends(b);
             let expected: Vec<u32> = block.iter().filter(|p| p.i % 5 == 0).map(|p| p.j).collect();
             assert_eq!(listed, expected.as_slice(), "block {b}");
+            // The near pairs reach FAR beyond their i: the last one's j.
+            let last_near = block.iter().filter(|p| p.i % 5 != 0).last().unwrap();
+            assert_eq!(far.reach[b], last_near.j + 1, "block {b}");
         }
     }
 }

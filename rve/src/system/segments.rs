@@ -1,8 +1,8 @@
 //! The pair list cut into segments for the per-particle force sums, so that threads
 //! can scatter forces without a second pass over the pairs.
 //!
-//! A segment is a run of [`SEGMENT`] pairs, or a 32nd of a longer list (whole blocks of the dissipation and
-//! virial sums). It owns the particles from its first pair's `i` up to the next
+//! A segment is a run of [`SEGMENT`] pairs, or a 32nd of a longer list (whole blocks
+//! of the dissipation and virial sums). It owns the particles from its first pair's `i` up to the next
 //! segment's, and its task adds its pairs' forces to them directly, in pair order.
 //! What its pairs give to particles it does not own (the cross entries: a `j` beyond
 //! its particles, or the one `i` whose pairs continue from the segment before) it
@@ -34,8 +34,8 @@ pub(super) const SEGMENT: usize = 8 * BLOCK;
 /// session 21); 32 segments still share 2 threads evenly.
 const LIST_SHARE: usize = 32;
 
-/// The longest segment: 64 blocks, so that a list of a million pairs still has 64
-/// segments (61) for the threads of a larger machine.
+/// The longest segment: 64 blocks, so that a list of a million pairs still has 61
+/// segments for the threads of a larger machine.
 const MAX_SEGMENT: usize = 64 * BLOCK;
 
 /// A cross entry: the force and the torque its particle receives from one pair.
