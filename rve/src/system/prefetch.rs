@@ -14,7 +14,7 @@
 //! N = 27 000 and +8 to +11 % at 64 000 on one thread; 10 instructions a particle-step
 //! more at N = 8000 (0.5 %), 5 at 1000.
 
-use super::forces::{Kinematics, BLOCK};
+use super::forces::{Body, Kinematics, BLOCK};
 use crate::neighbor::Pair;
 
 /// How far along the list a pair's `j` must be from its `i` to be fetched ahead (256
@@ -66,28 +66,23 @@ impl FarEnds {
         };
         let to = (reach as usize).min(k.body.len());
         if *ahead < to {
-            let run = k.body[*ahead..to].as_ptr_range();
-            let (first, end) = (run.start as *const i8, run.end as *const i8);
-            let bytes = end as usize - first as usize;
-            for offset in (0..bytes).step_by(64) {
-                touch(first.wrapping_add(offset));
-            }
-            touch(end.wrapping_sub(1));
+            touch_lines(&k.body[*ahead..to]);
             *ahead = to;
         }
         for &j in self.ends(b) {
-            fetch_end(k, j as usize);
+            touch_lines(std::slice::from_ref(&k.body[j as usize]));
         }
     }
 }
 
-/// Ask for the record of particle `j`: its three cache lines (136 bytes at any offset
-/// of 8 in a line span three, and `+ 64`, `+ 128` fall in the second and third).
+/// Ask for every cache line `records` lie on (a record of 136 bytes lies on three).
 #[inline(always)]
-fn fetch_end(k: &Kinematics, j: usize) {
-    let body = k.body.as_ptr().wrapping_add(j) as *const i8;
-    for offset in [0, 64, 128] {
-        touch(body.wrapping_add(offset));
+fn touch_lines(records: &[Body]) {
+    let first = records.as_ptr() as *const i8;
+    let skip = first as usize % 64;
+    let bytes = std::mem::size_of_val(records) + skip;
+    for offset in (0..bytes).step_by(64) {
+        touch(first.wrapping_sub(skip).wrapping_add(offset));
     }
 }
 
@@ -96,7 +91,7 @@ fn fetch_end(k: &Kinematics, j: usize) {
 fn touch(address: *const i8) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch reads nothing architecturally and faults on no address; this
-    // one is inside a pair's end's record anyway.
+    // one is on a line of a record anyway.
     unsafe {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
         _mm_prefetch::<_MM_HINT_T1>(address);
